@@ -1,0 +1,6 @@
+"""service: the online Q-SAM cockpit advisory daemon.
+
+It may import from ``tablegen`` only the pure rotor functions (``tablegen.rotor``), the atmosphere
+(``tablegen.atmosphere``), the aircraft description (``tablegen.aircraft``) and the table reader
+(``tablegen.table``); ``tests/test_boundaries.py`` enforces this (design.md §1).
+"""
