@@ -1,0 +1,7 @@
+"""Tip-vortex wake of the rotor: geometry, strength and induced velocity (seed §3.3).
+
+Sub-modules: :mod:`~tablegen.wake.biot_savart` (eqs. 3.46-3.47), :mod:`~tablegen.wake.geometry`
+(eqs. 3.44, 3.52-3.54), :mod:`~tablegen.wake.strength` (eqs. 3.42-3.43),
+:mod:`~tablegen.wake.interactions` (miss distance, BVI locations). The high-frequency blade loads that
+use them are in :mod:`tablegen.aero`. See docs/wake.md.
+"""
