@@ -1,0 +1,123 @@
+"""``tablegen simulate``: fly a manoeuvre file with the longitudinal dynamics (seed §3.2.2.3)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density
+from tablegen.errors import InputRangeError
+
+CSV_COLUMNS = [
+    "t_s", "u_mps", "w_mps", "q_degps", "theta_b_deg", "x_m", "h_m", "a1_deg", "b1_deg", "a1dot_degps",
+    "b1dot_degps", "alpha_tpp_deg", "ct", "mu", "inflow_tpp", "airspeed_kt", "flight_path_deg",
+    "collective_deg", "long_cyclic_deg", "lat_cyclic_deg",
+]
+
+
+def register(sub) -> None:
+    from tablegen.dynamics import FLAPPING_MODELS
+
+    p = sub.add_parser("simulate", help="fly a manoeuvre file from trim and write the time history",
+                       description="Integrate the longitudinal flight dynamics (seed eqs. 3.22-3.41, RK4) from "
+                       "the trimmed initial condition of a manoeuvre file (configs/maneuvers/*.toml) and write "
+                       "t, u, w, q, theta_B, position, a1, b1, alpha_TPP, C_T, mu and the controls as CSV.")
+    add_aircraft_args(p)
+    p.add_argument("--maneuver", required=True, metavar="FILE.toml", help="manoeuvre file (configs/maneuvers/)")
+    p.add_argument("--flapping", choices=FLAPPING_MODELS, default="second-order",
+                   help="flapping model (default second-order)")
+    p.add_argument("--dt", type=float, default=0.005, help="integration step [s] (default 0.005)")
+    p.add_argument("--out", required=True, metavar="FILE.csv", help="time history (CSV)")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw the time history (needs matplotlib: extra [plot])")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from tablegen.dynamics import Controls, initial_state, simulate
+    from tablegen.maneuver import load_maneuver
+    from tablegen.trim import trim
+
+    aircraft, _, _ = aircraft_and_density(args)
+    man = load_maneuver(args.maneuver)
+    aircraft = man.apply(aircraft)
+    from tablegen.atmosphere import isa
+
+    rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
+    tr = trim(aircraft, man.airspeed, man.flight_path, rho)
+    off = {k: man.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
+    controls = Controls(
+        theta0=lambda t: tr.theta0 + off["collective"](t),
+        B1=lambda t: tr.B1 + off["long_cyclic"](t),
+        A1=lambda t: tr.A1 + off["lat_cyclic"](t),
+    )
+    out = Path(args.out)
+    if not out.parent.exists():
+        raise InputRangeError(f"--out: directory {str(out.parent)!r} does not exist")
+    sim = simulate(aircraft, rho, initial_state(tr, man.altitude), controls, man.duration,
+                   flapping=args.flapping, dt=args.dt)
+    write_csv(sim, out)
+    q = np.degrees(sim.column("q"))
+    print(f"{man.name}: {len(sim.t)} samples over {man.duration:g} s ({args.flapping} flapping) -> {out}")
+    print(f"  trim: {tr.airspeed / KT:.1f} kt, alpha_TPP {math.degrees(tr.alpha_tpp):.2f} deg, "
+          f"pitch {math.degrees(tr.pitch):.2f} deg; pitch rate {q.min():.2f}..{q.max():.2f} deg/s; "
+          f"alpha_TPP {np.degrees(sim.alpha_tpp).min():.2f}..{np.degrees(sim.alpha_tpp).max():.2f} deg")
+    if args.plot:
+        plot_simulation(sim, man.name, args.plot)
+        print(f"  plot -> {args.plot}")
+    return 0
+
+
+def write_csv(sim, path) -> None:
+    y = sim.y
+    cols = [
+        sim.t, y[:, 0], y[:, 1], np.degrees(y[:, 2]), np.degrees(y[:, 3]), y[:, 8], y[:, 9],
+        np.degrees(sim.a1), np.degrees(sim.b1), np.degrees(y[:, 6]), np.degrees(y[:, 7]),
+        np.degrees(sim.alpha_tpp), sim.ct, sim.mu, sim.lambda_tpp, sim.airspeed / KT,
+        np.degrees(sim.flight_path), np.degrees(sim.theta0), np.degrees(sim.B1), np.degrees(sim.A1),
+    ]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for row in np.column_stack(cols):
+            w.writerow([f"{v:.8g}" for v in row])
+
+
+def plot_simulation(sim, title, path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise InputRangeError("--plot needs matplotlib: pip install 'qsam[plot]'") from None
+    t = sim.t
+    panels = [
+        ("pitch rate q [deg/s]", np.degrees(sim.column("q"))),
+        ("pitch attitude [deg]", np.degrees(sim.column("theta_b"))),
+        ("alpha_TPP [deg]", np.degrees(sim.alpha_tpp)),
+        ("flapping [deg]", (np.degrees(sim.a1), np.degrees(sim.b1))),
+        ("C_T", sim.ct),
+        ("airspeed [kt]", sim.airspeed / KT),
+        ("altitude [m]", sim.column("h")),
+        ("controls [deg]", (np.degrees(sim.theta0), np.degrees(sim.B1))),
+    ]
+    fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
+    for ax, (label, data) in zip(axes.flat, panels, strict=True):
+        if isinstance(data, tuple):
+            names = ("a1", "b1") if label.startswith("flap") else ("collective", "long. cyclic B1")
+            for d, n in zip(data, names, strict=True):
+                ax.plot(t, d, label=n)
+            ax.legend(fontsize=8)
+        else:
+            ax.plot(t, data)
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"{title} ({sim.flapping} flapping)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
