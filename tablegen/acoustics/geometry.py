@@ -1,0 +1,568 @@
+"""Blade surface geometry and rigid-blade kinematics for the FW-H acoustics (seed §3.4).
+
+Frames (docs/frames.md). All geometry is expressed in the *rotor frame*: axes parallel to the
+tip-path-plane frame ``T`` (x aft, y starboard, z up), origin at the hub at source time τ = 0. The
+computation itself is done in the frame of the undisturbed air: the hub moves through still air at the
+constant velocity ``hub_velocity`` (given in rotor-frame axes), so a point of a blade is at
+
+    y(τ) = V_hub τ + Q(τ) y_b
+
+where ``y_b`` is the point in the *blade frame* ``b`` (x_b along the span from the hub, y_b towards the
+leading edge, i.e. the direction of motion, z_b up out of the rotor plane, origin on the pitch axis at
+the hub) and ``Q(τ)`` is the rigid rotation of the blade (azimuth, flapping, pitch):
+
+    Q = M_s · R_z(ψ) · R_flap(β) · R_pitch(θ)
+
+- ψ = |Ω| τ + 2π k / N_b is the azimuth of blade k, measured in the sense of rotation from the tail
+  (ψ = 0 over the tail, ψ = 90° on the advancing side), docs/frames.md.
+- M_s = diag(1, s, 1) with s = sign(Ω): s = +1 is the counter-clockwise rotor seen from above
+  (docs/frames.md, advancing side starboard); s = −1 the clockwise rotor, whose geometry is the mirror
+  image (advancing side to port).
+- β(ψ) = a0 − a1 cos ψ − b1 sin ψ, positive tip up (seed eq. 3.2).
+- θ(ψ, r) = θ_c(ψ) + twist(r), positive nose up about the pitch axis (seed eq. 3.1), with the collective
+  and cyclic part θ_c(ψ) = θ0 − A1 cos ψ − B1 sin ψ; the pitch axis is the quarter-chord line.
+
+Because twist does not change in time the blade moves rigidly: areas are preserved and the vector area of
+each panel rotates with Q. The time derivatives of Q are taken spectrally over one revolution (the motion
+is periodic and smooth, so the derivative is exact to round-off for the sample counts used).
+
+Surface: a symmetric NACA 4-digit section scaled to the blade's thickness ratio (11.3 % for the Bell
+206B-3, whose real section is a modified "droop snoot" of the same thickness, seed §2.2.2: a documented
+approximation) on every spanwise edge station, connected by quadrilateral panels, closed by root and tip
+caps. Panel vector areas are computed as ½ d1 × d2 (diagonals), which is exact for a non-planar
+quadrilateral, so the vector areas of the closed surface sum to zero to round-off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tablegen.errors import InputRangeError
+
+__all__ = [
+    "Blade",
+    "BladeMotion",
+    "Rotor",
+    "SourcePoints",
+    "blade_rotation",
+    "chordwise_points",
+    "loading_points",
+    "naca4_half_thickness",
+    "surface_panels",
+    "thickness_panels",
+]
+
+
+def _check_finite(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InputRangeError(f"{name}: contains NaN or infinite values; expected finite numbers")
+    return arr
+
+
+def naca4_half_thickness(x, thickness_ratio):
+    """Half thickness of a symmetric NACA 4-digit section (Abbott & von Doenhoff, 1959, eq. 6.2).
+
+    Uses the closed-trailing-edge variant (last coefficient −0.1036 instead of −0.1015) so that the
+    blade surface is closed.
+
+    Parameters
+    ----------
+    x : array_like
+        Chordwise position from the leading edge divided by the chord [-], 0 ≤ x ≤ 1.
+    thickness_ratio : float or array_like
+        Maximum thickness divided by the chord [-] (0.113 for the Bell 206B-3, seed §2.2.2).
+
+    Returns
+    -------
+    numpy.ndarray
+        Half thickness divided by the chord [-].
+    """
+    x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
+    t = np.asarray(thickness_ratio, dtype=float)
+    return 5.0 * t * (0.2969 * np.sqrt(x) - 0.1260 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
+
+
+@dataclass(frozen=True)
+class Blade:
+    """Spanwise description of one blade (all blades of a rotor are identical).
+
+    The blade is cut into ``n_span`` strips between the edge radii ``r_edges``; chord, thickness ratio
+    and twist are given on the edges, strip loads act at the strip centres ``r``.
+
+    Parameters
+    ----------
+    r_edges : array_like, shape (n_span + 1,)
+        Strip edge radii from the hub [m], strictly increasing, first > 0 (root cut-out), last = tip
+        radius R.
+    chord : array_like, shape (n_span + 1,) or scalar
+        Chord at the edges [m], > 0.
+    thickness_ratio : array_like, shape (n_span + 1,) or scalar
+        Maximum thickness over chord [-], 0 ≤ t/c < 0.5 (0 gives a flat plate: no thickness noise).
+    twist : array_like, shape (n_span + 1,) or scalar
+        Built-in pitch at the edges [rad], positive nose up, added to the collective/cyclic pitch.
+    pitch_axis : float
+        Chordwise position of the pitch axis and of the compact loads, from the leading edge over the
+        chord [-] (default 0.25, the quarter chord, seed §3.4.1).
+    """
+
+    r_edges: np.ndarray
+    chord: np.ndarray
+    thickness_ratio: np.ndarray
+    twist: np.ndarray
+    pitch_axis: float = 0.25
+
+    def __post_init__(self):
+        r = _check_finite("blade.r_edges", self.r_edges).ravel()
+        if r.size < 2:
+            raise InputRangeError(f"blade.r_edges: {r.size} value(s); expected at least 2 edge radii [m]")
+        if np.any(r <= 0.0):
+            raise InputRangeError(f"blade.r_edges: minimum {r.min():g} m; expected radii > 0 (a root cut-out > 0 m)")
+        if np.any(np.diff(r) <= 0.0):
+            raise InputRangeError("blade.r_edges: not strictly increasing; expected increasing radii [m]")
+        n = r.size
+
+        def edge(name, value, lo=None, lo_incl=True, hi=None):
+            arr = np.broadcast_to(_check_finite(f"blade.{name}", value), (n,)).astype(float).copy()
+            if lo is not None and (np.any(arr < lo) if lo_incl else np.any(arr <= lo)):
+                rel = ">=" if lo_incl else ">"
+                raise InputRangeError(f"blade.{name}: minimum {arr.min():g}; expected values {rel} {lo:g}")
+            if hi is not None and np.any(arr >= hi):
+                raise InputRangeError(f"blade.{name}: maximum {arr.max():g}; expected values < {hi:g}")
+            return arr
+
+        object.__setattr__(self, "r_edges", r.copy())
+        object.__setattr__(self, "chord", edge("chord", self.chord, lo=0.0, lo_incl=False))
+        object.__setattr__(self, "thickness_ratio", edge("thickness_ratio", self.thickness_ratio, 0.0, True, 0.5))
+        object.__setattr__(self, "twist", edge("twist", self.twist))
+        if not 0.0 <= float(self.pitch_axis) <= 1.0:
+            raise InputRangeError(f"blade.pitch_axis: {self.pitch_axis}; expected a chord fraction in [0, 1]")
+
+    @classmethod
+    def linear(
+        cls,
+        radius: float,
+        root_cutout: float,
+        chord: float,
+        thickness_ratio: float,
+        twist: float,
+        n_span: int = 24,
+        spacing: str = "tip",
+    ) -> Blade:
+        """Rectangular, linearly twisted blade.
+
+        Parameters
+        ----------
+        radius : float
+            Tip radius R [m].
+        root_cutout : float
+            Root cut-out as a fraction of R [-], 0 < x_root < 1.
+        chord : float
+            Chord [m].
+        thickness_ratio : float
+            Thickness over chord [-].
+        twist : float
+            Linear twist θ_TW [rad] (tip minus value at the hub, negative for a washed-out blade); the
+            built-in pitch is x θ_TW with x = r/R, as in seed eq. (3.1).
+        n_span : int
+            Number of spanwise strips.
+        spacing : {"tip", "uniform"}
+            "tip" refines towards the tip (half-cosine in x), where the sources are strongest.
+        """
+        if radius <= 0 or not np.isfinite(radius):
+            raise InputRangeError(f"blade.radius: {radius} m; expected a tip radius > 0 m")
+        if not 0.0 < root_cutout < 1.0:
+            raise InputRangeError(f"blade.root_cutout: {root_cutout}; expected a fraction of R in (0, 1)")
+        if int(n_span) < 1:
+            raise InputRangeError(f"blade.n_span: {n_span}; expected at least 1 strip")
+        s = np.linspace(0.0, 1.0, int(n_span) + 1)
+        if spacing == "tip":
+            s = np.sin(0.5 * np.pi * s)
+        elif spacing != "uniform":
+            raise InputRangeError(f"blade.spacing: {spacing!r}; expected 'tip' or 'uniform'")
+        x = root_cutout + (1.0 - root_cutout) * s
+        return cls(r_edges=radius * x, chord=chord, thickness_ratio=thickness_ratio, twist=twist * x)
+
+    @property
+    def radius(self) -> float:
+        """Tip radius R [m]."""
+        return float(self.r_edges[-1])
+
+    @property
+    def r(self) -> np.ndarray:
+        """Strip-centre radii [m], shape (n_span,)."""
+        return 0.5 * (self.r_edges[1:] + self.r_edges[:-1])
+
+    @property
+    def dr(self) -> np.ndarray:
+        """Strip widths [m], shape (n_span,)."""
+        return np.diff(self.r_edges)
+
+    @property
+    def n_span(self) -> int:
+        return self.r_edges.size - 1
+
+    def centre_values(self, name: str) -> np.ndarray:
+        """Strip-centre value of an edge quantity (mean of the two edges)."""
+        v = getattr(self, name)
+        return 0.5 * (v[1:] + v[:-1])
+
+
+@dataclass(frozen=True)
+class BladeMotion:
+    """Periodic flapping and pitch of every blade, as functions of its own azimuth ψ.
+
+    β(ψ) = a0 − a1 cos ψ − b1 sin ψ (seed eq. 3.2) [rad], positive tip up;
+    θ_c(ψ) = θ0 − A1 cos ψ − B1 sin ψ (seed eq. 3.1) [rad], positive nose up (the blade's twist is added).
+
+    For a table point (hub plane = TPP, design.md §2) a1 = b1 = 0 and a0 is the coning (the precone for
+    a teetering rotor).
+    """
+
+    a0: float = 0.0
+    a1: float = 0.0
+    b1: float = 0.0
+    theta0: float = 0.0
+    A1: float = 0.0
+    B1: float = 0.0
+
+    def __post_init__(self):
+        for name in ("a0", "a1", "b1", "theta0", "A1", "B1"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value) or abs(value) > 0.5 * np.pi:
+                raise InputRangeError(f"motion.{name}: {value} rad; expected a finite angle below pi/2 rad")
+
+    def flap(self, psi):
+        """Flap angle β(ψ) [rad], seed eq. (3.2)."""
+        return self.a0 - self.a1 * np.cos(psi) - self.b1 * np.sin(psi)
+
+    def pitch(self, psi):
+        """Collective and cyclic pitch θ_c(ψ) [rad], seed eq. (3.1) without the twist term."""
+        return self.theta0 - self.A1 * np.cos(psi) - self.B1 * np.sin(psi)
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """A rotor for the acoustics: identical rigid blades on a hub translating through still air.
+
+    Parameters
+    ----------
+    blade : Blade
+        Spanwise blade description.
+    n_blades : int
+        Number of blades N_b ≥ 1, equally spaced (blade k at ψ + 2πk/N_b).
+    omega : float
+        Rotation rate [rad/s], non-zero; > 0 counter-clockwise seen from above (docs/frames.md), < 0
+        clockwise (mirror image).
+    motion : BladeMotion
+        Flapping and pitch as functions of the azimuth.
+    hub_velocity : array_like, shape (3,)
+        Velocity of the hub relative to the air [m/s] in rotor-frame axes (x aft, y starboard, z up).
+        For a TPP tilted back by α_TPP, ``hub_velocity_tpp(V, alpha_tpp)`` = V (−cos α, 0, −sin α)
+        (docs/frames.md).
+    """
+
+    blade: Blade
+    n_blades: int
+    omega: float
+    motion: BladeMotion = field(default_factory=BladeMotion)
+    hub_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        if int(self.n_blades) != self.n_blades or self.n_blades < 1:
+            raise InputRangeError(f"rotor.n_blades: {self.n_blades}; expected an integer >= 1")
+        om = float(self.omega)
+        if not np.isfinite(om) or om == 0.0:
+            raise InputRangeError(f"rotor.omega: {self.omega} rad/s; expected a finite, non-zero rate")
+        v = _check_finite("rotor.hub_velocity", self.hub_velocity).reshape(-1)
+        if v.size != 3:
+            raise InputRangeError(f"rotor.hub_velocity: {v.size} components; expected 3 [m/s]")
+        object.__setattr__(self, "hub_velocity", v.copy())
+        object.__setattr__(self, "n_blades", int(self.n_blades))
+
+    @property
+    def period(self) -> float:
+        """Time of one revolution [s]."""
+        return 2.0 * np.pi / abs(self.omega)
+
+    @property
+    def blade_passing_frequency(self) -> float:
+        """Blade-passing frequency N_b |Ω| / 2π [Hz]."""
+        return self.n_blades * abs(self.omega) / (2.0 * np.pi)
+
+    @property
+    def radius(self) -> float:
+        return self.blade.radius
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    z, o = np.zeros_like(a), np.ones_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def _rot_flap(b):
+    c, s = np.cos(b), np.sin(b)
+    z, o = np.zeros_like(b), np.ones_like(b)
+    return np.stack([np.stack([c, z, -s], -1), np.stack([z, o, z], -1), np.stack([s, z, c], -1)], -2)
+
+
+def _rot_pitch(t):
+    c, s = np.cos(t), np.sin(t)
+    z, o = np.zeros_like(t), np.ones_like(t)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def blade_rotation(rotor: Rotor, psi):
+    """Rotation Q(ψ) of the blade frame into the rotor frame, excluding the built-in twist.
+
+    Parameters
+    ----------
+    rotor : Rotor
+    psi : array_like
+        Blade azimuth [rad] (in the sense of rotation, 0 over the tail).
+
+    Returns
+    -------
+    numpy.ndarray, shape psi.shape + (3, 3)
+        Q = M_s R_z(ψ) R_flap(β(ψ)) R_pitch(θ_c(ψ)) (see the module docstring).
+    """
+    psi = np.asarray(psi, dtype=float)
+    m = np.diag([1.0, np.sign(rotor.omega), 1.0])
+    return m @ _rot_z(psi) @ _rot_flap(rotor.motion.flap(psi)) @ _rot_pitch(rotor.motion.pitch(psi))
+
+
+def _spectral_derivatives(f, period):
+    """First and second time derivatives of a periodic sampled array along its last axis."""
+    n = f.shape[-1]
+    k = np.fft.fftfreq(n, d=1.0 / n)
+    if n % 2 == 0:
+        k1 = k.copy()
+        k1[n // 2] = 0.0  # the Nyquist mode has no odd derivative
+    else:
+        k1 = k
+    w = 2.0 * np.pi / period
+    fh = np.fft.fft(f, axis=-1)
+    d1 = np.fft.ifft(fh * (1j * w * k1), axis=-1).real
+    d2 = np.fft.ifft(fh * (-((w * k) ** 2)), axis=-1).real
+    return d1, d2
+
+
+@dataclass(frozen=True)
+class SourcePoints:
+    """Kinematics of source points over one revolution of source time (rotor frame axes, still air).
+
+    Arrays have shape (n_blades, n_points, n_tau, 3); the source times are ``tau`` [s], uniform over one
+    revolution, and blade k's azimuth at ``tau[j]`` is |Ω| tau[j] + 2πk/N_b.
+
+    Attributes
+    ----------
+    tau : (n_tau,) source times [s]
+    y : position relative to the hub's position at τ = 0 [m] (includes the hub translation V τ)
+    v : velocity [m/s]
+    a : acceleration [m/s^2]
+    area : vector area n dS [m^2] (outward normal) or None for loading points
+    area_dot : time derivative of the vector area [m^2/s] or None
+    weight : (n_points,) quadrature weight of each point (strip width times chordwise fraction for
+        loading points [m]; 1 for panels)
+    strip : (n_points,) index of the spanwise strip of each point
+    """
+
+    tau: np.ndarray
+    y: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    area: np.ndarray | None
+    area_dot: np.ndarray | None
+    weight: np.ndarray
+    strip: np.ndarray
+    period: float
+
+
+def _move(rotor: Rotor, pts_b, vec_b, twist, n_tau, blades):
+    """Positions, velocities, accelerations (and rotated vectors) of blade-frame points."""
+    period = rotor.period
+    tau = np.arange(n_tau) * (period / n_tau)
+    omega = abs(rotor.omega)
+    psi = omega * tau[None, :] + 2.0 * np.pi * np.asarray(blades)[:, None] / rotor.n_blades
+    q = blade_rotation(rotor, psi)  # (nb, nt, 3, 3)
+    # built-in twist: rotate the points about the pitch axis first (rigid in time)
+    rt = _rot_pitch(twist)  # (np, 3, 3)
+    p = np.einsum("pij,pj->pi", rt, pts_b)
+    # Q(τ) p: (nb, np, nt, 3); derivatives of Q taken spectrally along τ
+    qm = np.moveaxis(q, 1, -1)  # (nb, 3, 3, nt)
+    dq, ddq = _spectral_derivatives(qm, period)
+    y = np.einsum("bijt,pj->bpti", qm, p)
+    v = np.einsum("bijt,pj->bpti", dq, p) + rotor.hub_velocity
+    a = np.einsum("bijt,pj->bpti", ddq, p)
+    y = y + tau[None, None, :, None] * rotor.hub_velocity
+    vec = vecdot = None
+    if vec_b is not None:
+        vb = np.einsum("pij,pj->pi", rt, vec_b)
+        vec = np.einsum("bijt,pj->bpti", qm, vb)
+        vecdot = np.einsum("bijt,pj->bpti", dq, vb)
+    return tau, y, v, a, vec, vecdot
+
+
+def surface_panels(blade: Blade, n_chord: int = 12):
+    """Closed panelled blade surface in the blade frame, before twist.
+
+    Parameters
+    ----------
+    blade : Blade
+    n_chord : int
+        Chordwise panels per side (cosine spacing, refined at the leading and trailing edges).
+
+    Returns
+    -------
+    centroids : (n_panels, 3) [m]
+    areas : (n_panels, 3) vector areas n dS (outward) [m^2]
+    strip : (n_panels,) strip index (−1 for the root cap, n_span for the tip cap)
+    twist : (n_panels,) built-in pitch of the panel [rad] (interpolated at the panel centroid radius)
+    """
+    n_chord = int(n_chord)
+    if n_chord < 2:
+        raise InputRangeError(f"n_chord: {n_chord}; expected at least 2 chordwise panels per side")
+    xc = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_chord + 1)))  # 0 (LE) .. 1 (TE)
+    ne = blade.r_edges.size
+    c = blade.chord[:, None]
+    h = naca4_half_thickness(xc[None, :], blade.thickness_ratio[:, None]) * c
+    yb = (blade.pitch_axis - xc[None, :]) * c  # towards the leading edge
+    r = np.broadcast_to(blade.r_edges[:, None], yb.shape)
+    tw = blade.twist[:, None] * np.ones_like(yb)
+    # apply twist to the edge sections here (the surface must be built from twisted sections)
+    ct, st = np.cos(tw), np.sin(tw)
+
+    def section(z):
+        return np.stack([r, ct * yb - st * z, st * yb + ct * z], -1)  # (ne, nc+1, 3)
+
+    upper, lower = section(h), section(-h)
+
+    def quads(p00, p01, p11, p10):
+        cen = 0.25 * (p00 + p01 + p11 + p10)
+        area = 0.5 * np.cross(p11 - p00, p10 - p01)
+        return cen, area
+
+    # upper surface: outward normal +z for LE->TE (x increasing = y_b decreasing) and r increasing.
+    cu, au = quads(upper[:-1, :-1], upper[1:, :-1], upper[1:, 1:], upper[:-1, 1:])
+    cl, al = quads(lower[:-1, :-1], lower[:-1, 1:], lower[1:, 1:], lower[1:, :-1])
+    # orientation check against the expected outward direction (+z upper, −z lower)
+    if np.sum(au[..., 2]) < 0:
+        au = -au
+    if np.sum(al[..., 2]) > 0:
+        al = -al
+    # caps: root (normal −x_b), tip (+x_b); strips between upper and lower chord nodes
+    cr, ar = quads(upper[0, :-1], upper[0, 1:], lower[0, 1:], lower[0, :-1])
+    ct_, at = quads(upper[-1, :-1], upper[-1, 1:], lower[-1, 1:], lower[-1, :-1])
+    if np.sum(ar[..., 0]) > 0:
+        ar = -ar
+    if np.sum(at[..., 0]) < 0:
+        at = -at
+    ns = ne - 1
+    strip_s = np.repeat(np.arange(ns), n_chord)
+    cen = np.concatenate([cu.reshape(-1, 3), cl.reshape(-1, 3), cr, ct_])
+    area = np.concatenate([au.reshape(-1, 3), al.reshape(-1, 3), ar, at])
+    strip = np.concatenate([strip_s, strip_s, np.full(n_chord, -1), np.full(n_chord, ns)])
+    # the twist has already been applied: return zero twist for the motion step
+    return cen, area, strip, np.zeros(cen.shape[0])
+
+
+def thickness_panels(rotor: Rotor, n_tau: int, n_chord: int = 12, blades=None) -> SourcePoints:
+    """Kinematics of the surface panels over one revolution (thickness-noise sources).
+
+    Parameters
+    ----------
+    rotor : Rotor
+    n_tau : int
+        Source-time samples per revolution.
+    n_chord : int
+        Chordwise panels per side.
+    blades : sequence of int, optional
+        Blade indices to include (default all).
+    """
+    blades = list(range(rotor.n_blades)) if blades is None else list(blades)
+    cen, area, strip, tw = surface_panels(rotor.blade, n_chord)
+    tau, y, v, a, ar, ard = _move(rotor, cen, area, tw, int(n_tau), blades)
+    return SourcePoints(tau, y, v, a, ar, ard, np.ones(cen.shape[0]), strip, rotor.period)
+
+
+def chordwise_points(n_chord: int):
+    """Chordwise positions and weights of the non-compact flat-plate loading, seed eq. (3.57).
+
+    ΔC_p = (2 C_l / π) √((1 − x)/x) integrates to C_l; its cumulative fraction is
+    W(x) = (2/π) (asin √x + √(x (1 − x))) (derived here by the substitution x = sin²φ). The chord is
+    cut into ``n_chord`` intervals of equal load fraction 1/n_chord; each point sits at the load
+    centroid of its interval (computed by quadrature of x dW), so the centre of pressure stays at the
+    quarter chord exactly as for the compact model.
+
+    Returns
+    -------
+    x : (n_chord,) chordwise positions from the leading edge over chord [-]
+    w : (n_chord,) load fractions [-], summing to 1
+    """
+    n = int(n_chord)
+    if n < 1:
+        raise InputRangeError(f"n_chord_loading: {n_chord}; expected >= 1")
+    # invert W(x) = k/n on φ: W = (2/π)(φ + sin φ cos φ), x = sin² φ
+    targets = np.arange(n + 1) / n
+    phi = np.linspace(0.0, 0.5 * np.pi, 20001)
+    wphi = (2.0 / np.pi) * (phi + np.sin(phi) * np.cos(phi))
+    edges = np.interp(targets, wphi, phi)
+    x = np.empty(n)
+    for i in range(n):
+        ph = np.linspace(edges[i], edges[i + 1], 401)
+        dw = (4.0 / np.pi) * np.cos(ph) ** 2  # dW/dφ
+        xs = np.sin(ph) ** 2
+        x[i] = np.trapezoid(xs * dw, ph) / np.trapezoid(dw, ph)
+    return x, np.full(n, 1.0 / n)
+
+
+def loading_points(rotor: Rotor, n_tau: int, n_chord: int = 1, blades=None) -> SourcePoints:
+    """Kinematics of the loading points over one revolution (loading-noise sources).
+
+    ``n_chord = 1``: compact loads at the pitch axis (quarter chord) of every strip centre (seed §3.4.1);
+    ``n_chord > 1``: the non-compact flat-plate chordwise distribution of seed eq. (3.57) on the chord
+    line (see :func:`chordwise_points`).
+
+    The ``weight`` of each point is its share of the strip load times the strip width [m], so that the
+    point force is ``weight * f`` for a load ``f`` per unit span [N/m].
+    """
+    blades = list(range(rotor.n_blades)) if blades is None else list(blades)
+    b = rotor.blade
+    ns = b.n_span
+    if int(n_chord) == 1:
+        xc, wc = np.array([b.pitch_axis]), np.array([1.0])
+    else:
+        xc, wc = chordwise_points(n_chord)
+    nc = xc.size
+    chord = b.centre_values("chord")
+    pts = np.zeros((ns, nc, 3))
+    pts[..., 0] = b.r[:, None]
+    pts[..., 1] = (b.pitch_axis - xc[None, :]) * chord[:, None]
+    tw = np.repeat(b.centre_values("twist"), nc)
+    tau, y, v, a, _, _ = _move(rotor, pts.reshape(-1, 3), None, tw, int(n_tau), blades)
+    weight = (b.dr[:, None] * wc[None, :]).reshape(-1)
+    strip = np.repeat(np.arange(ns), nc)
+    return SourcePoints(tau, y, v, a, None, None, weight, strip, rotor.period)
+
+
+def load_frame(rotor: Rotor, n_tau: int, blades=None):
+    """Unit vectors of the strip-load components over one revolution.
+
+    Returns e_n (normal, "lift", up out of the flapped rotor plane), e_d (in the plane, opposing the
+    rotation: "drag") and e_r (radial, outward along the flapped blade), each of shape
+    (n_blades, n_tau, 3), in rotor-frame axes. Pitch does not rotate these axes: strip loads are given
+    in the frame of the flapped blade (notes/CONTRACT.md: lift normal to the blade and up out of the
+    TPP, drag in the plane opposing the rotation).
+    """
+    blades = list(range(rotor.n_blades)) if blades is None else list(blades)
+    tau = np.arange(int(n_tau)) * (rotor.period / int(n_tau))
+    psi = abs(rotor.omega) * tau[None, :] + 2.0 * np.pi * np.asarray(blades)[:, None] / rotor.n_blades
+    m = np.diag([1.0, np.sign(rotor.omega), 1.0])
+    q = m @ _rot_z(psi) @ _rot_flap(rotor.motion.flap(psi))
+    e_r = q[..., :, 0]
+    e_d = -q[..., :, 1]
+    e_n = q[..., :, 2]
+    return e_n, e_d, e_r

@@ -1,0 +1,583 @@
+"""Public generic-rotor API: thickness and loading noise p'(t) by Farassat Formulation 1A (seed §3.4).
+
+A user describes a rotor (:class:`~tablegen.acoustics.geometry.Rotor`: blade sections, number of blades,
+rotation rate, flapping/pitch, hub velocity in TPP axes), strip loads (:func:`strip_loads`) and observers
+(:mod:`tablegen.acoustics.observers`) and gets the pressure history of each source, kept separately:
+
+- :func:`thickness_noise` — monopole term from the panelled blade surface;
+- :func:`loading_noise` — dipole term from any strip-load history, labelled by the caller ("loading" for
+  the low-frequency loads, "bvi" for a high-frequency load history from the wake model, ...);
+- :func:`rotor_noise` — both, on a common observer-time grid, with the total.
+
+Force convention: strip loads are the aerodynamic force ON THE BLADE per unit span [N/m] — "lift"
+normal to the flapped blade and up out of the rotor plane, "drag" in the rotor plane opposing the
+rotation, "radial" outward along the blade. The FW-H loading term uses the force exerted ON THE FLUID,
+its negative; the sign change is made inside :func:`loading_noise`.
+
+Time grid. Observers moving with the hub see a signal that repeats every revolution: the result covers
+exactly one revolution at observer times t_j = j P / n_t (P the period). Other observers (fixed in the
+air) get ``n_revolutions`` of source time and a reception window common to all sources.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tablegen.acoustics.fwh import radiate
+from tablegen.acoustics.geometry import Rotor, SourcePoints, load_frame, loading_points, thickness_panels
+from tablegen.acoustics.metrics import NoiseMetrics, noise_metrics
+from tablegen.acoustics.observers import GroundPlane, Observers
+from tablegen.errors import InputRangeError
+
+__all__ = [
+    "TERM_NAMES",
+    "Medium",
+    "NoiseResult",
+    "PressureHistory",
+    "loading_noise",
+    "rotor_noise",
+    "strip_loads",
+    "thickness_noise",
+]
+
+TERM_NAMES = ("unsteady", "fading", "near_field")
+"""Names of the Formulation 1A terms when ``terms=True``: seed eq. (5.1)/(5.3) "unsteady", seed eq.
+(5.2)/(5.4) "fading" (Mach-rate), and the near-field remainder (see :mod:`tablegen.acoustics.fwh`)."""
+
+
+@dataclass(frozen=True)
+class Medium:
+    """Undisturbed air: speed of sound c [m/s] and density ρ0 [kg/m^3] (default ISA sea level)."""
+
+    speed_of_sound: float = 340.294
+    density: float = 1.225
+
+    def __post_init__(self):
+        for name in ("speed_of_sound", "density"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v <= 0:
+                raise InputRangeError(f"medium.{name}: {v}; expected a finite value > 0")
+
+
+@dataclass
+class PressureHistory:
+    """Acoustic pressure of one source at a set of observers.
+
+    Attributes
+    ----------
+    label : source name ("thickness", "loading", "bvi", ...)
+    pressure : (n_obs, n_t) acoustic pressure [Pa]
+    t_start : (n_obs,) observer time of the first sample [s]
+    dt : observer time step [s]
+    period : rotor revolution period [s]
+    periodic : True when the record is exactly one revolution of a periodic signal
+    terms : dict of (n_obs, n_t) arrays keyed by :data:`TERM_NAMES`, or None
+    """
+
+    label: str
+    pressure: np.ndarray
+    t_start: np.ndarray
+    dt: float
+    period: float
+    periodic: bool
+    terms: dict | None = None
+
+    @property
+    def time(self) -> np.ndarray:
+        """Observer times (n_obs, n_t) [s]."""
+        return self.t_start[:, None] + self.dt * np.arange(self.pressure.shape[-1])
+
+
+@dataclass
+class NoiseResult:
+    """Pressure histories of all sources on a common grid; ``total`` is their sum."""
+
+    observers: Observers
+    sources: dict = field(default_factory=dict)
+    bpf: float = 0.0
+    revolution_frequency: float = 0.0
+
+    @property
+    def total(self) -> np.ndarray:
+        """Sum of all sources (n_obs, n_t) [Pa]."""
+        return sum(s.pressure for s in self.sources.values())
+
+    @property
+    def dt(self) -> float:
+        return next(iter(self.sources.values())).dt
+
+    def metrics(self, source: str | None = None, whole_revolutions: bool = True) -> NoiseMetrics:
+        """Noise metrics of one source (``source`` label) or of the total (None).
+
+        Non-periodic records are cut to the largest whole number of revolutions of observer time.
+        """
+        p = self.total if source is None else self.sources[source].pressure
+        n_rev = round(1.0 / (self.revolution_frequency * self.dt))
+        n = p.shape[-1]
+        if whole_revolutions:
+            keep = (n // n_rev) * n_rev
+            if keep == 0:
+                raise InputRangeError(
+                    f"record: {n} samples is shorter than one revolution ({n_rev} samples); increase n_revolutions"
+                )
+            p = p[..., :keep]
+        return noise_metrics(p, self.dt, self.bpf, revolution_frequency=self.revolution_frequency)
+
+
+def strip_loads(lift, drag, radial=0.0):
+    """Stack strip loads ON THE BLADE into the array used by :func:`loading_noise`.
+
+    Parameters
+    ----------
+    lift : array_like [N/m]
+        Normal force per unit span, up out of the flapped rotor plane. Shape (n_span,) for steady loads,
+        (n_span, n_tau) for loads that depend on the blade's own azimuth ψ_k = 2πk/n_tau (the same for
+        every blade), or (n_blades, n_span, n_tau) for loads on each blade at source time τ_k.
+    drag : array_like [N/m]
+        In-plane force per unit span, positive opposing the rotation; same shapes as ``lift``.
+    radial : array_like [N/m]
+        Radial force per unit span, positive outward; same shapes (default 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_blades or 1, n_span, n_tau or 1, 3)
+        Components (lift, drag, radial).
+    """
+    arrs = np.broadcast_arrays(np.asarray(lift, float), np.asarray(drag, float), np.asarray(radial, float))
+    lf = np.stack(arrs, axis=-1)
+    if lf.ndim == 2:
+        lf = lf[None, :, None, :]
+    elif lf.ndim == 3:
+        lf = lf[None]
+    elif lf.ndim != 4:
+        raise InputRangeError(
+            f"loads: lift of shape {np.shape(lift)}; expected (n_span,), (n_span, n_tau) or "
+            "(n_blades, n_span, n_tau) [N/m]"
+        )
+    return lf
+
+
+def _check_loads(loads, rotor: Rotor, name):
+    arr = np.asarray(loads, dtype=float)
+    if arr.ndim != 4 or arr.shape[-1] != 3:
+        raise InputRangeError(
+            f"{name}: shape {arr.shape}; expected (n_blades or 1, n_span, n_tau or 1, 3) (see strip_loads)"
+        )
+    if arr.shape[1] != rotor.blade.n_span:
+        raise InputRangeError(f"{name}: {arr.shape[1]} strips; expected the blade's n_span = {rotor.blade.n_span}")
+    if arr.shape[0] not in (1, rotor.n_blades):
+        raise InputRangeError(f"{name}: {arr.shape[0]} blades; expected 1 or n_blades = {rotor.n_blades}")
+    bad = ~np.isfinite(arr)
+    if np.any(bad):
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputRangeError(
+            f"{name}: {arr[idx]} at index (blade, strip, time, component) = {idx}; expected finite loads [N/m]"
+        )
+    return arr
+
+
+def _fourier_resample(x, n, shift=0.0):
+    """Periodic band-limited resampling of x (..., m) to n samples, advanced by ``shift`` periods."""
+    m = x.shape[-1]
+    if m == n and shift == 0.0:
+        return x
+    xh = np.fft.rfft(x, axis=-1)
+    k = np.arange(xh.shape[-1])
+    xh = xh * np.exp(2j * np.pi * k * shift)
+    if m % 2 == 0 and m > 1:
+        xh[..., -1] = xh[..., -1].real  # a shifted Nyquist cosine keeps only its cosine part
+    nk = n // 2 + 1
+    yh = np.zeros((*x.shape[:-1], nk), dtype=complex)
+    kk = min(nk, xh.shape[-1])
+    yh[..., :kk] = xh[..., :kk]
+    if m % 2 == 0 and kk == m // 2 + 1 and n > m:
+        yh[..., m // 2] *= 0.5  # split the old Nyquist bin symmetrically
+    return np.fft.irfft(yh, n=n, axis=-1) * (n / m)
+
+
+def _time_derivative(x, period, method):
+    n = x.shape[-1]
+    if method == "spectral":
+        k = np.fft.rfftfreq(n, d=1.0 / n)
+        if n % 2 == 0:
+            k[-1] = 0.0
+        return np.fft.irfft(np.fft.rfft(x, axis=-1) * (2j * np.pi * k / period), n=n, axis=-1)
+    if method == "central":
+        h = period / n
+        return (8.0 * (np.roll(x, -1, -1) - np.roll(x, 1, -1)) - (np.roll(x, -2, -1) - np.roll(x, 2, -1))) / (12 * h)
+    raise InputRangeError(f"load_derivative: {method!r}; expected 'spectral' or 'central'")
+
+
+def _periodic_mode(rotor: Rotor, observers: Observers) -> bool:
+    return bool(np.allclose(observers.velocity, rotor.hub_velocity[None, :], rtol=0.0, atol=1e-9))
+
+
+def _check_observer_distance(rotor: Rotor, observers: Observers, periodic: bool, t_span: float):
+    if periodic:
+        d = np.linalg.norm(observers.position, axis=1)
+        if np.any(d <= rotor.radius):
+            o = int(np.argmin(d))
+            raise InputRangeError(
+                f"observer {o}: distance {d[o]:g} m from the hub is inside the rotor disc radius "
+                f"{rotor.radius:g} m; expected observers outside the rotor (r > R)"
+            )
+        return
+    # closest approach of the hub path x_h(t) = V t, 0 <= t <= t_span, to each observer (relative motion)
+    rel_v = rotor.hub_velocity[None, :] - observers.velocity
+    vv = np.einsum("oi,oi->o", rel_v, rel_v)
+    tmin = np.where(vv > 0, np.einsum("oi,oi->o", observers.position, rel_v) / np.where(vv > 0, vv, 1), 0.0)
+    tmin = np.clip(tmin, 0.0, t_span)
+    d = np.linalg.norm(observers.position - rel_v * tmin[:, None], axis=1)
+    if np.any(d <= rotor.radius):
+        o = int(np.argmin(d))
+        raise InputRangeError(
+            f"observer {o}: the hub passes within {d[o]:g} m, inside the rotor disc radius {rotor.radius:g} m; "
+            "expected observers outside the rotor (r > R) over the whole record"
+        )
+
+
+class _SourceSet:
+    """Flattened source points with their strengths, ready for :func:`radiate`."""
+
+    def __init__(self, tau, y, v, a, q=None, qd=None, f=None, fd=None):
+        self.tau, self.y, self.v, self.a, self.q, self.qd, self.f, self.fd = tau, y, v, a, q, qd, f, fd
+
+    def tiled(self, n_rev, hub_velocity, period):
+        if n_rev == 1:
+            return self
+        tau = np.concatenate([self.tau + m * period for m in range(n_rev)])
+
+        def rep(x):
+            return None if x is None else np.concatenate([x] * n_rev, axis=1)
+
+        y = np.concatenate([self.y + m * period * hub_velocity for m in range(n_rev)], axis=1)
+        return _SourceSet(tau, y, rep(self.v), rep(self.a), rep(self.q), rep(self.qd), rep(self.f), rep(self.fd))
+
+    def reception_bounds(self, observers, c):
+        """Latest first and earliest last usable reception time per observer (cubic stencil)."""
+        lo = np.full(len(observers), -np.inf)
+        hi = np.full(len(observers), np.inf)
+        for k, side in ((1, "lo"), (self.tau.size - 2, "hi")):
+            d = observers.position[:, None, :] + observers.velocity[:, None, :] * self.tau[k] - self.y[None, :, k, :]
+            vo = observers.velocity
+            b = np.einsum("opi,oi->op", d, vo)
+            dd = np.einsum("opi,opi->op", d, d)
+            aa = c * c - np.einsum("oi,oi->o", vo, vo)[:, None]
+            s = np.sqrt(b * b + aa * dd)
+            tt = np.where(b >= 0, (b + s) / aa, dd / np.where(b >= 0, 1.0, s - b))
+            t = self.tau[k] + tt
+            if side == "lo":
+                lo = np.maximum(lo, t.max(axis=1))
+            else:
+                hi = np.minimum(hi, t.min(axis=1))
+        return lo, hi
+
+
+def _thickness_set(rotor, medium, n_tau, n_chord, blades):
+    sp: SourcePoints = thickness_panels(rotor, n_tau, n_chord, blades)
+    nb, npn = sp.y.shape[:2]
+    rho = medium.density
+    q = rho * np.einsum("bpti,bpti->bpt", sp.v, sp.area)
+    qd = rho * (np.einsum("bpti,bpti->bpt", sp.a, sp.area) + np.einsum("bpti,bpti->bpt", sp.v, sp.area_dot))
+
+    def flat(x):
+        return x.reshape(nb * npn, *x.shape[2:])
+
+    return _SourceSet(sp.tau, flat(sp.y), flat(sp.v), flat(sp.a), q=flat(q), qd=flat(qd))
+
+
+def _loading_set(rotor, loads, n_tau, n_chord, blades, load_derivative):
+    sp: SourcePoints = loading_points(rotor, n_tau, n_chord, blades)
+    nb, npn = sp.y.shape[:2]
+    e_n, e_d, e_r = load_frame(rotor, n_tau, blades)  # (nb, n_tau, 3)
+    per_blade = []
+    for i, b in enumerate(blades):
+        if loads.shape[0] == 1:
+            lb = loads[0]
+            shift = b / rotor.n_blades  # blade b's azimuth leads blade 0 by b/N_b revolutions
+        else:
+            lb = loads[b]
+            shift = 0.0
+        lb = np.moveaxis(lb, 1, -1)  # (n_span, 3, n_t_load)
+        if lb.shape[-1] == 1:
+            lb = np.broadcast_to(lb, (*lb.shape[:-1], n_tau))
+        else:
+            lb = _fourier_resample(lb, n_tau, shift)
+        f = (
+            lb[:, 0, :, None] * e_n[i][None] + lb[:, 1, :, None] * e_d[i][None] + lb[:, 2, :, None] * e_r[i][None]
+        )  # force on the blade per unit span, (n_span, n_tau, 3)
+        per_blade.append(f)
+    fb = np.stack(per_blade)  # (nb, n_span, n_tau, 3)
+    force = -sp.weight[None, :, None, None] * fb[:, sp.strip]  # on the fluid, (nb, n_pts, n_tau, 3)
+    fdot = np.moveaxis(_time_derivative(np.moveaxis(force, 2, -1), rotor.period, load_derivative), -1, 2)
+
+    def flat(x):
+        return x.reshape(nb * npn, *x.shape[2:])
+
+    return _SourceSet(sp.tau, flat(sp.y), flat(sp.v), flat(sp.a), f=flat(force), fd=flat(fdot))
+
+
+def _blades_to_compute(rotor, periodic, n_t, symmetric):
+    if periodic and symmetric and n_t % rotor.n_blades == 0:
+        return [0], True
+    return list(range(rotor.n_blades)), False
+
+
+def _assemble(out, shortcut, rotor, n_t):
+    if not shortcut:
+        return out
+    res = np.zeros_like(out)
+    step = n_t // rotor.n_blades
+    for b in range(rotor.n_blades):
+        # blade b at τ is where blade 0 is at τ + bP/N_b: p_b(t) = p_0(t + bP/N_b)
+        res += np.roll(out, -b * step, axis=-1)
+    return res
+
+
+def _run(label, sset, rotor, observers, medium, periodic, n_t, dt, t_start, terms, ground, backend, shortcut):
+    def one(obs):
+        out, _ = radiate(
+            sset.tau, sset.y, sset.v, sset.a, obs, medium.speed_of_sound,
+            q=sset.q, q_dot=sset.qd, force=sset.f, force_dot=sset.fd,
+            period=rotor.period if periodic else None, t_start=t_start, dt=dt, n_t=n_t,
+            split=terms, backend=backend,
+        )  # fmt: skip
+        return _assemble(out, shortcut, rotor, n_t)
+
+    out = one(observers)
+    if ground is not None:
+        out = out + one(observers.mirrored(ground))
+    ts = np.zeros(len(observers)) if periodic else np.asarray(t_start, float)
+    hist = PressureHistory(label, out.sum(axis=0), ts, dt, rotor.period, periodic)
+    if terms:
+        hist.terms = dict(zip(TERM_NAMES, out, strict=True))
+    return hist
+
+
+def _grid(rotor, observers, sets, medium, periodic, n_tau, n_t, n_revolutions, ground=None):
+    if n_t is None:
+        n_t = n_tau
+    n_t = int(n_t)
+    if n_t < 8:
+        raise InputRangeError(f"n_t: {n_t}; expected at least 8 observer samples per revolution")
+    dt = rotor.period / n_t
+    if periodic:
+        return n_t, dt, None
+    lo, hi = -np.inf, np.inf
+    views = [observers] if ground is None else [observers, observers.mirrored(ground)]
+    for s in sets:
+        for obs in views:
+            a, b = s.reception_bounds(obs, medium.speed_of_sound)
+            lo, hi = np.maximum(lo, a), np.minimum(hi, b)
+    count = np.floor((hi - lo) / dt).astype(int) + 1
+    n = int(count.min())
+    if n < 4:
+        raise InputRangeError(f"n_revolutions: {n_revolutions} gives no common reception window; increase it")
+    return n, dt, lo
+
+
+def _prepare(rotor, observers, n_tau, n_revolutions, ground):
+    if not isinstance(rotor, Rotor):
+        raise InputRangeError(f"rotor: {type(rotor).__name__}; expected a tablegen.acoustics.Rotor")
+    if not isinstance(observers, Observers):
+        raise InputRangeError(f"observers: {type(observers).__name__}; expected tablegen.acoustics.Observers")
+    if ground is not None and not isinstance(ground, GroundPlane):
+        raise InputRangeError("ground: expected a GroundPlane or None")
+    n_tau = int(n_tau)
+    if n_tau < 16:
+        raise InputRangeError(f"n_tau: {n_tau}; expected at least 16 source times per revolution")
+    periodic = _periodic_mode(rotor, observers)
+    if periodic and ground is not None and not _periodic_mode(rotor, observers.mirrored(ground)):
+        raise InputRangeError(
+            "ground: observers moving with the hub with a ground plane not parallel to the flight path; "
+            "use observers fixed in the air for reflections in climbs or descents"
+        )
+    n_rev = 1 if periodic else int(n_revolutions)
+    if n_rev < 1:
+        raise InputRangeError(f"n_revolutions: {n_revolutions}; expected >= 1")
+    _check_observer_distance(rotor, observers, periodic, n_rev * rotor.period)
+    return n_tau, periodic, n_rev
+
+
+def thickness_noise(
+    rotor: Rotor,
+    observers: Observers,
+    *,
+    medium: Medium = Medium(),
+    n_tau: int = 512,
+    n_t: int | None = None,
+    n_chord: int = 12,
+    n_revolutions: int = 2,
+    terms: bool = False,
+    ground: GroundPlane | None = None,
+    backend: str = "auto",
+) -> PressureHistory:
+    """Thickness (monopole) noise of a rotor, Farassat Formulation 1A (seed eqs. 3.55, 5.1-5.2).
+
+    Parameters
+    ----------
+    rotor : Rotor
+    observers : Observers
+    medium : Medium
+    n_tau : int
+        Source-time samples per revolution.
+    n_t : int, optional
+        Observer-time samples per revolution (default ``n_tau``).
+    n_chord : int
+        Chordwise panels per blade side (cosine spaced).
+    n_revolutions : int
+        Source revolutions for observers not moving with the hub (ignored otherwise).
+    terms : bool
+        Keep the three 1A terms separately (:data:`TERM_NAMES`).
+    ground : GroundPlane, optional
+        Add the ideal specular reflection (image source, seed §3.4.1).
+    backend : {"auto", "numba", "numpy"}
+
+    Returns
+    -------
+    PressureHistory labelled "thickness" [Pa]
+    """
+    return rotor_noise(
+        rotor, observers, loads=None, thickness=True, medium=medium, n_tau=n_tau, n_t=n_t,
+        n_chord=n_chord, n_revolutions=n_revolutions, terms=terms, ground=ground, backend=backend,
+    ).sources["thickness"]  # fmt: skip
+
+
+def loading_noise(
+    rotor: Rotor,
+    loads,
+    observers: Observers,
+    *,
+    label: str = "loading",
+    medium: Medium = Medium(),
+    n_tau: int | None = None,
+    n_t: int | None = None,
+    n_chord: int = 1,
+    n_revolutions: int = 2,
+    terms: bool = False,
+    ground: GroundPlane | None = None,
+    load_derivative: str = "spectral",
+    backend: str = "auto",
+) -> PressureHistory:
+    """Loading (dipole) noise of any strip-load history, Farassat Formulation 1A (seed eqs. 3.55, 5.3-5.4).
+
+    Parameters
+    ----------
+    rotor : Rotor
+    loads : array_like, shape (n_blades or 1, n_span, n_tau_load or 1, 3)
+        Aerodynamic force ON THE BLADE per unit span [N/m], components (lift, drag, radial) as built by
+        :func:`strip_loads`; the sign is reversed internally (FW-H uses the force on the fluid). With a
+        blade axis of length 1 the loads are a function of each blade's own azimuth ψ_k = 2πk/n_tau_load;
+        otherwise ``loads[b, :, k]`` acts on blade b at source time τ_k = k P / n_tau_load (blade b's
+        azimuth is then ψ_k + 2πb/N_b). Any periodic history works, e.g. a high-frequency BVI load history
+        from the wake model, labelled with ``label``.
+    observers : Observers
+    label : str
+        Name of this source in results ("loading", "bvi", ...).
+    medium : Medium
+    n_tau : int, optional
+        Source-time samples per revolution (default: the load samples, at least 256). Load histories are
+        resampled with a band-limited periodic (Fourier) interpolation when it differs.
+    n_t : int, optional
+        Observer samples per revolution (default ``n_tau``).
+    n_chord : int
+        1: compact load at the quarter chord (seed §3.4.1); > 1: flat-plate chordwise distribution,
+        seed eq. (3.57), with that many points.
+    n_revolutions, terms, ground, backend
+        As in :func:`thickness_noise`.
+    load_derivative : {"spectral", "central"}
+        Source-time derivative of the loads: exact spectral differentiation of the periodic history, or
+        a 4th-order central difference (less ringing for impulsive, under-resolved histories).
+
+    Returns
+    -------
+    PressureHistory [Pa]
+    """
+    res = rotor_noise(
+        rotor, observers, loads={label: loads}, thickness=False, medium=medium, n_tau=n_tau, n_t=n_t,
+        n_chord_loading=n_chord, n_revolutions=n_revolutions, terms=terms, ground=ground,
+        load_derivative=load_derivative, backend=backend,
+    )  # fmt: skip
+    return res.sources[label]
+
+
+def rotor_noise(
+    rotor: Rotor,
+    observers: Observers,
+    loads=None,
+    *,
+    thickness: bool = True,
+    medium: Medium = Medium(),
+    n_tau: int | None = None,
+    n_t: int | None = None,
+    n_chord: int = 12,
+    n_chord_loading: int = 1,
+    n_revolutions: int = 2,
+    terms: bool = False,
+    ground: GroundPlane | None = None,
+    load_derivative: str = "spectral",
+    backend: str = "auto",
+) -> NoiseResult:
+    """Thickness and loading noise of a rotor on a common observer-time grid.
+
+    Parameters
+    ----------
+    rotor : Rotor
+    observers : Observers
+    loads : array_like or dict, optional
+        One strip-load array (labelled "loading") or a dict {label: strip-load array} of several load
+        histories kept as separate sources (e.g. {"loading": low_frequency, "bvi": high_frequency}).
+        See :func:`loading_noise` for the array layout and the force convention (force on the blade).
+    thickness : bool
+        Include the thickness source "thickness".
+    n_tau : int, optional
+        Source samples per revolution (default 512, or the largest load sample count if larger).
+    n_chord, n_chord_loading : int
+        Chordwise thickness panels per side; chordwise loading points (1 = compact).
+    Other parameters as in :func:`thickness_noise` / :func:`loading_noise`.
+
+    Returns
+    -------
+    NoiseResult with ``sources`` keyed by label, ``total``, ``metrics(label)``.
+    """
+    if loads is None:
+        load_dict = {}
+    elif isinstance(loads, dict):
+        load_dict = dict(loads)
+    else:
+        load_dict = {"loading": loads}
+    load_dict = {k: _check_loads(v, rotor, f"loads[{k!r}]") for k, v in load_dict.items()}
+    if "thickness" in load_dict and thickness:
+        raise InputRangeError("loads: the label 'thickness' is reserved for the thickness source")
+    if n_tau is None:
+        n_tau = max([512] + [v.shape[2] for v in load_dict.values() if v.shape[2] > 1])
+    n_tau, periodic, n_rev = _prepare(rotor, observers, n_tau, n_revolutions, ground)
+    n_t_eff = n_tau if n_t is None else int(n_t)
+    sets = {}
+    shortcuts = {}
+    if thickness:
+        blades, sc = _blades_to_compute(rotor, periodic, n_t_eff, True)
+        sets["thickness"] = _thickness_set(rotor, medium, n_tau, n_chord, blades)
+        shortcuts["thickness"] = sc
+    for label, arr in load_dict.items():
+        blades, sc = _blades_to_compute(rotor, periodic, n_t_eff, arr.shape[0] == 1)
+        sets[label] = _loading_set(rotor, arr, n_tau, n_chord_loading, blades, load_derivative)
+        shortcuts[label] = sc
+    if not sets:
+        raise InputRangeError("rotor_noise: no source requested (thickness=False and no loads)")
+    if not periodic:
+        sets = {k: s.tiled(n_rev, rotor.hub_velocity, rotor.period) for k, s in sets.items()}
+    n_t_out, dt, t_start = _grid(rotor, observers, list(sets.values()), medium, periodic, n_tau, n_t, n_rev, ground)
+    result = NoiseResult(
+        observers=observers,
+        bpf=rotor.blade_passing_frequency,
+        revolution_frequency=1.0 / rotor.period,
+    )
+    for label, s in sets.items():
+        result.sources[label] = _run(
+            label, s, rotor, observers, medium, periodic, n_t_out, dt, t_start, terms, ground, backend,
+            shortcuts[label],
+        )  # fmt: skip
+    return result
