@@ -22,7 +22,7 @@ import numpy as np
 
 from tablegen.airframe import body_loads
 from tablegen.atmosphere import G0
-from tablegen.errors import InputRangeError
+from tablegen.errors import ConvergenceError, InputRangeError
 from tablegen.rotor.flapping import flapping_first_order, flapping_second_order
 from tablegen.rotor.hub import rotor_state
 
@@ -162,7 +162,10 @@ def simulate(aircraft, rho, y0, controls: Controls, duration, *, flapping="secon
     qs = flapping == "quasi-steady"
 
     def f(ti, yi):
-        return derivatives(aircraft, rho, ti, yi, controls, flapping, cache)
+        try:
+            return derivatives(aircraft, rho, ti, yi, controls, flapping, cache)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"simulation stopped at t = {ti:.3f} s: {exc}") from None
 
     for i in range(n + 1):
         k1, st = f(t[i], y[i])

@@ -141,7 +141,7 @@ def trim(aircraft, airspeed, flight_path=0.0, rho=1.225, *, guess=None) -> TrimR
     def residual(x):
         try:
             u, w, st = _rotor(aircraft, rho, v, gam, x, lam_cache["lam"])
-        except ConvergenceError:
+        except (ConvergenceError, InputRangeError):  # the solver strayed outside the model's range
             return np.full(3, 1e3)
         lam_cache["lam"] = st.lambda_hp
         fx, fz, m = body_loads(af, rho, u, w, x[0], st.thrust_hp, st.hforce_hp)

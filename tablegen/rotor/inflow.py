@@ -67,6 +67,8 @@ def glauert_inflow(mu, alpha_tpp, ct, *, tol: float = INFLOW_TOL, max_iter: int 
     mu, alpha, ct = np.broadcast_arrays(
         np.asarray(mu, dtype=float), np.asarray(alpha_tpp, dtype=float), np.asarray(ct, dtype=float)
     )
+    shape = mu.shape
+    mu, alpha, ct = (np.ravel(a) for a in (mu, alpha, ct))
     if np.any(~np.isfinite(mu)) or np.any(mu < 0):
         raise InputRangeError(f"mu: {_rng(mu)} must be finite and >= 0")
     if np.any(~np.isfinite(alpha)) or np.any(np.abs(alpha) >= np.pi / 2):
@@ -79,7 +81,7 @@ def glauert_inflow(mu, alpha_tpp, ct, *, tol: float = INFLOW_TOL, max_iter: int 
         # root over the grid range, so plain Newton needs 3-4 steps.
         lam = np.sqrt(0.5 * (np.sqrt(mu**4 + ct * ct) - mu * mu)) - mu_tan
     else:
-        lam = np.array(np.broadcast_to(np.asarray(guess, float), mu.shape))
+        lam = np.array(np.broadcast_to(np.asarray(guess, float), shape), dtype=float).ravel()
     # fast path: unguarded Newton steps on the whole array ...
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(4):
@@ -90,11 +92,11 @@ def glauert_inflow(mu, alpha_tpp, ct, *, tol: float = INFLOW_TOL, max_iter: int 
         lo = -mu_tan
         ok = (np.abs(f) <= tol) & (lam >= lo)
     if np.all(ok):
-        return lam
+        return lam.reshape(shape)
     # ... and the safeguarded iteration for the few that did not converge (or found a lower root).
     bad = ~ok
     lam[bad] = _safeguarded(mu[bad], mu_tan[bad], ct[bad], alpha[bad], tol, max_iter)
-    return lam
+    return lam.reshape(shape)
 
 
 def _safeguarded(mu, mu_tan, ct, alpha, tol, max_iter):

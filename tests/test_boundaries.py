@@ -1,0 +1,42 @@
+"""Architecture boundaries of design.md §1, checked on the source (an import-linter equivalent).
+
+- ``tablegen`` never imports ``service``;
+- ``service`` imports from ``tablegen`` only the pure rotor functions, the atmosphere, the aircraft
+  description and the table reader;
+- the pure rotor functions import nothing but numpy and ``tablegen.errors``.
+"""
+
+import ast
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SERVICE_MAY_IMPORT = ("tablegen.rotor", "tablegen.atmosphere", "tablegen.aircraft", "tablegen.table",
+                      "tablegen.errors")
+
+
+def imports(pkg: str):
+    for path in sorted((REPO / pkg).rglob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                for a in node.names:
+                    yield path, a.name
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                yield path, node.module
+
+
+def test_tablegen_never_imports_service():
+    bad = [(str(p.relative_to(REPO)), m) for p, m in imports("tablegen") if m == "service" or m.startswith("service.")]
+    assert not bad
+
+
+def test_service_imports_only_rotor_atmosphere_aircraft_and_table_reader():
+    bad = [(str(p.relative_to(REPO)), m) for p, m in imports("service")
+           if (m == "tablegen" or m.startswith("tablegen.")) and not m.startswith(SERVICE_MAY_IMPORT)]
+    assert not bad
+
+
+def test_pure_rotor_functions_have_no_heavy_or_io_dependencies():
+    allowed = ("numpy", "tablegen.errors", "tablegen.rotor", "__future__", "typing", "dataclasses", "math")
+    bad = [(str(p.relative_to(REPO)), m) for p, m in imports("tablegen/rotor") if not m.startswith(allowed)]
+    assert not bad

@@ -1,0 +1,68 @@
+"""Trim of the Bell 206B-3 (seed §3.5, Table 2.1)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tablegen.airframe import body_loads
+from tablegen.errors import InputRangeError, TrimError
+from tablegen.rotor.hub import rotor_state
+from tablegen.trim import KT, trim, trim_sweep
+
+
+def test_trim_alpha_tpp_and_mu_match_seed_table_2_1(bell):
+    """Seed Table 2.1: initial mu = 0.19 and alpha_TPP -1.4 .. -2.6 deg in the 75 kt approach to the pull-ups."""
+    t = trim(bell, 75 * KT, 0.0)
+    assert t.mu == pytest.approx(0.19, abs=0.01)
+    assert -3.5 < math.degrees(t.alpha_tpp) < -1.0
+    assert t.thrust == pytest.approx(bell.airframe.mass * 9.80665, rel=0.01)
+    j = t.to_json()
+    for key in ("mu", "ct", "alpha_tpp_deg", "collective_deg", "long_cyclic_deg", "a1_deg", "b1_deg", "pitch_deg",
+                "inflow_tpp"):
+        assert math.isfinite(j[key]), key
+
+
+def test_trim_is_an_exact_equilibrium_of_the_body_equations(bell):
+    t = trim(bell, 60 * KT, math.radians(-4.5))
+    st = rotor_state(bell.rotor, t.rho, t.u, t.w, 0.0, t.theta0, 0.0, t.B1, bell.airframe.shaft_tilt)
+    x, z, m = body_loads(bell.airframe, t.rho, t.u, t.w, t.pitch, st.thrust_hp, st.hforce_hp)
+    w = bell.airframe.mass * 9.80665
+    assert abs(x) < 1e-8 * w and abs(z) < 1e-8 * w and abs(m) < 1e-8 * w * bell.rotor.radius
+
+
+def test_trim_sweep_40_to_110_kt_and_minus9_to_plus6_deg_converges_and_is_smooth(bell):
+    speeds = np.arange(40.0, 111.0, 5.0) * KT
+    paths = np.radians(np.arange(-9.0, 6.1, 1.5))
+    res = trim_sweep(bell, speeds, paths)
+    assert len(res) == len(speeds) * len(paths)
+    keys = ("alpha_tpp", "theta0", "B1", "pitch", "a1", "ct")
+    grid = {k: np.array([getattr(r, k) for r in res]).reshape(len(paths), len(speeds)) for k in keys}
+    for k, g in grid.items():
+        assert np.all(np.isfinite(g)), k
+        # smooth: second differences small compared with the first differences' scale
+        for axis in (0, 1):
+            d1 = np.abs(np.diff(g, axis=axis)).max()
+            d2 = np.abs(np.diff(g, n=2, axis=axis)).max()
+            assert d2 <= 0.5 * d1 + 1e-12, (k, axis)
+    # descents tilt the TPP back (alpha_TPP rises as the flight path goes down), seed §4.2
+    assert np.all(np.diff(grid["alpha_tpp"], axis=0) < 0)
+
+
+def test_descent_at_60_kt_gives_positive_alpha_tpp(bell):
+    # seed §4.2: the 60 kt descents of Table 4.1 are the BVI conditions (TPP tilted back into the wake)
+    assert math.degrees(trim(bell, 60 * KT, math.radians(-6.0)).alpha_tpp) > 0.0
+    assert math.degrees(trim(bell, 60 * KT, 0.0).alpha_tpp) < 0.0
+
+
+def test_impossible_trim_raises_trim_error_naming_the_condition(bell):
+    heavy = bell.with_changes(mass=9000.0)
+    with pytest.raises(TrimError, match=r"no trim at 100 kt, flight path \+20 deg"):
+        trim(heavy, 100 * KT, math.radians(20.0))
+
+
+@pytest.mark.parametrize(("v", "g", "field"), [(300 * KT, 0.0, "airspeed"), (0.0, 0.0, "airspeed"),
+                                               (60 * KT, math.radians(45), "flight_path")])
+def test_out_of_range_trim_input_is_refused(bell, v, g, field):
+    with pytest.raises(InputRangeError, match=field):
+        trim(bell, v, g)
