@@ -289,3 +289,38 @@ def vatistas_swirl(r, gamma, core_radius, vatistas_n=2.0):
         den = big * (1.0 + ratio**n) ** (1.0 / n)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, gamma * r / (2.0 * math.pi * den), 0.0)
+
+
+def vatistas_segments_batched(points, starts, ends, gamma, core_radius, vatistas_n=2.0, backend="auto"):
+    """:func:`vatistas_segments` for a batch of independent problems (e.g. one per blade azimuth).
+
+    Parameters
+    ----------
+    points : array_like, shape (B, P, 3)
+        Control points of each problem [m].
+    starts, ends : array_like, shape (B, S, 3)
+        Segment nodes of each problem [m].
+    gamma, core_radius : array_like, broadcastable to (B, S)
+        Circulation [m^2/s] and core radius [m].
+    vatistas_n, backend
+        As in :func:`vatistas_segments`.
+
+    Returns
+    -------
+    ndarray, shape (B, P, 3)
+        Induced velocity [m/s]; problem ``b`` sees only its own segments.
+    """
+    points = np.asarray(points, dtype=float)
+    starts = np.asarray(starts, dtype=float)
+    ends = np.asarray(ends, dtype=float)
+    if points.ndim != 3 or starts.ndim != 3 or starts.shape != ends.shape or points.shape[0] != starts.shape[0]:
+        raise InputRangeError(
+            f"biot_savart: points {points.shape}, starts {starts.shape}, ends {ends.shape}: expected "
+            "(B, P, 3) and (B, S, 3) with the same batch size B"
+        )
+    g = np.broadcast_to(np.asarray(gamma, dtype=float), starts.shape[:-1])
+    rc = np.broadcast_to(np.asarray(core_radius, dtype=float), starts.shape[:-1])
+    out = np.empty(points.shape)
+    for b in range(points.shape[0]):
+        out[b] = vatistas_segments(points[b], starts[b], ends[b], g[b], rc[b], vatistas_n, backend)
+    return out
