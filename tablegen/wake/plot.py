@@ -1,0 +1,98 @@
+"""Wake geometry plots: from above and from the side with the tip-path plane (like seed Fig. 2.21, 4.57).
+
+matplotlib (extra ``plot``) is imported inside the function, never at module import.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def plot_wake(condition, path, options=None, report=None, title=None):
+    """Draw the quasi-steady tip-vortex wake of a table point and save it to ``path`` (PNG).
+
+    Left: top view of the TPP (x aft to the right, y starboard up; the rotor turns counter-clockwise,
+    advancing side up), filaments coloured by height above the TPP, BVI crossings on the outer half span
+    marked. Right: side view (x aft, z up) with the TPP and the free-stream direction.
+
+    Parameters
+    ----------
+    condition : tablegen.rotor.tpp.TPPCondition
+    path : str or Path
+        Output file.
+    options : tablegen.aero.WakeOptions, optional
+    report : tablegen.wake.interactions.WakeReport, optional
+        Crossings to mark (computed if omitted).
+    title : str, optional
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    from tablegen.aero import WakeOptions, wake_filaments
+    from tablegen.wake.interactions import wake_report
+
+    options = WakeOptions() if options is None else options
+    report = wake_report(condition, options) if report is None else report
+    r = condition.rotor.radius
+    chord = condition.rotor.chord
+    nodes, _, _ = wake_filaments(condition, np.array([0.0]), options)
+    nodes = nodes[0] / r  # (n_blades, n_nodes, 3), blade 0 at psi = 0
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 9.5), gridspec_kw={"height_ratios": [1.3, 1.0]})
+    zc = nodes[..., 2] * r / chord  # height above the TPP in chords
+    norm = plt.Normalize(-3.0, 3.0)
+    for k in range(nodes.shape[0]):
+        pts = nodes[k]
+        segs = np.stack([pts[:-1, :2], pts[1:, :2]], axis=1)
+        lc = LineCollection(segs, cmap="coolwarm", norm=norm, linewidths=1.3)
+        lc.set_array(0.5 * (zc[k, :-1] + zc[k, 1:]))
+        ax1.add_collection(lc)
+        ax2.plot(pts[:, 0], pts[:, 2] * r / chord, lw=1.1, label=f"tip vortex of blade {k}")
+    t = np.linspace(0, 2 * math.pi, 361)
+    ax1.plot(np.cos(t), np.sin(t), "k-", lw=1.0)
+    ax1.plot(0.5 * np.cos(t), 0.5 * np.sin(t), "k:", lw=0.8)
+    nb = nodes.shape[0]
+    for k in range(nb):
+        a = 2 * math.pi * k / nb
+        ax1.plot([0, math.cos(a)], [0, math.sin(a)], "k-", lw=3)
+    c = report.crossings
+    if c.psi.size:
+        close = np.abs(c.miss) < 1.0 * chord
+        ax1.scatter(c.x[~close] * np.cos(c.psi[~close]), c.x[~close] * np.sin(c.psi[~close]), s=2, c="0.6",
+                    label="blade/vortex crossings (|h| >= 1 c)")
+        ax1.scatter(c.x[close] * np.cos(c.psi[close]), c.x[close] * np.sin(c.psi[close]), s=5, c="k",
+                    label="crossings with |h| < 1 c")
+    cb = fig.colorbar(ax1.collections[0], ax=ax1, shrink=0.9, pad=0.01)
+    cb.set_label("height above TPP z/c [chords] (clipped at +-3)")
+    ax1.set_xlim(-1.3, max(1.3, float(nodes[..., 0].max()) + 0.1))
+    ax1.set_ylim(-1.3, 1.3)
+    ax1.set_aspect("equal", adjustable="box")
+    ax1.set_ylabel("y/R (starboard, advancing side) [-]")
+    ax1.set_title("Top view of the TPP (flight direction to the left; dotted: r = R/2)", fontsize=10)
+    ax1.legend(loc="lower left", fontsize=7)
+    ax2.axhline(0.0, color="k", lw=2)
+    ax2.plot([-1, 1], [0, 0], "k-", lw=4, label="tip-path plane")
+    a = float(condition.alpha_tpp)
+    ax2.text(0.99, 0.97, f"free stream from ahead, {math.degrees(a):+.2f} deg from below the TPP",
+             transform=ax2.transAxes, ha="right", va="top", fontsize=8)
+    ax2.set_xlabel("x/R (aft) [-]   <- flight direction")
+    ax2.set_ylabel("height above TPP z/c [chords]")
+    ax2.set_xlim(ax1.get_xlim())
+    ax2.set_title("Side view (vertical scale in chords)", fontsize=10)
+    ax2.legend(loc="lower left", fontsize=7)
+    ax2.grid(alpha=0.3)
+    miss = report.miss_distance
+    head = title or (
+        f"mu = {float(condition.mu):.3f}, alpha_TPP = {math.degrees(float(condition.alpha_tpp)):.2f} deg, "
+        f"C_T = {float(condition.ct):.5f}, lambda_TPP = {float(condition.lambda_tpp):.4f}\n"
+        f"closest miss distance over the outer half span {miss / chord:+.2f} chords; {options.turns:g} wake turns"
+    )
+    fig.suptitle(head, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
