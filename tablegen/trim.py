@@ -15,7 +15,7 @@ a trimmed state is an exact equilibrium of the dynamics (:mod:`tablegen.dynamics
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import root
@@ -195,4 +195,4 @@ def trim_sweep(aircraft, airspeeds, flight_paths, rho=1.225) -> list[TrimResult]
     return out
 
 
-__all__ = ["KT", "TrimResult", "asdict", "trim", "trim_sweep"]
+__all__ = ["KT", "TrimResult", "trim", "trim_sweep"]

@@ -134,3 +134,23 @@ def test_tpp_table_point_has_no_flapping_and_delivers_its_thrust(bell):
     lift_b = c.section_loads(psi, x, inflow="beddoes").lift
     assert not np.allclose(lift_b, lift)
     assert 2 * np.trapezoid(lift_b, x[0] * bell.rotor.radius, axis=1).mean() == pytest.approx(c.thrust, rel=0.05)
+
+
+def test_controls_for_rotor_force_inverts_the_quasi_steady_rotor(bell):
+    """design.md §4: the service recovers collective and cyclic from the measured rotor force."""
+    from tablegen.airframe import rotor_force_body
+    from tablegen.rotor.hub import controls_for_rotor_force, rotor_state
+    from tablegen.trim import KT, trim
+
+    r, st_ = bell.rotor, bell.airframe.shaft_tilt
+    cases = [trim(bell, v * KT, np.radians(g)) for v, g in ((60, -6), (75, 0), (100, 3))]
+    u = np.array([c.u for c in cases])
+    w = np.array([c.w for c in cases])
+    q = np.radians([0.0, 5.0, -3.0])
+    th0 = np.array([c.theta0 for c in cases])
+    b1c = np.array([c.B1 for c in cases]) - np.radians([0.0, 1.0, -0.5])
+    st = rotor_state(r, 1.225, u, w, q, th0, 0.0, b1c, st_)
+    fx, fz = rotor_force_body(st.thrust_hp, st.hforce_hp, st_)
+    th_s, b1_s, st_s = controls_for_rotor_force(r, 1.225, u, w, q, fx, fz, st_)
+    assert np.allclose(th_s, th0, atol=1e-8) and np.allclose(b1_s, b1c, atol=1e-8)
+    assert np.allclose(st_s.alpha_tpp, st.alpha_tpp, atol=1e-8) and np.allclose(st_s.ct, st.ct, rtol=1e-8)

@@ -149,3 +149,94 @@ def rotor_state(
         f"rotor state: hub-plane inflow did not converge in {max_iter} secant steps "
         f"(residual {np.max(np.abs(g1)):.2e} > {tol:.1e}) at u = {np.max(u):.3g} m/s, w = {np.max(w):.3g} m/s"
     )
+
+
+def controls_for_rotor_force(
+    rotor,
+    rho,
+    u,
+    w,
+    q,
+    force_x,
+    force_z,
+    shaft_tilt,
+    *,
+    A1=0.0,
+    guess=None,
+    rtol: float = 1e-10,
+    max_iter: int = 30,
+):
+    """Collective and longitudinal cyclic that make the quasi-steady rotor deliver a given force.
+
+    The online mapping of design.md §4: from telemetry the rotor force is known (measured specific force
+    times mass, minus weight and fuselage drag, eq. 3.11), but the swashplate usually is not. This solves
+    ``F_x(theta0, B1) = force_x`` and ``F_z(theta0, B1) = force_z`` for the rotor force at the hub in body
+    axes (eqs. 3.8-3.9 rotor terms, via :func:`tablegen.airframe.rotor_force_body`), with the quasi-steady
+    rotor of eqs. (3.12)-(3.13), (3.40)-(3.41) and (D.14) at the current pitch rate q. Vectorized Newton
+    iteration on the 2x2 system with a finite-difference Jacobian.
+
+    Parameters
+    ----------
+    rotor : tablegen.aircraft.RotorSpec
+    rho : float
+        Air density [kg/m^3].
+    u, w, q : array_like
+        Body-axis velocity [m/s] and pitch rate [rad/s].
+    force_x, force_z : array_like
+        Rotor force at the hub in body axes [N] (x forward, z down: a lifting rotor has force_z < 0).
+    shaft_tilt : float
+        theta_S [rad].
+    A1 : array_like
+        Lateral cyclic [rad] (0 in longitudinal flight).
+    guess : tuple (theta0, B1), optional
+        Starting controls [rad] (e.g. the previous sample).
+
+    Returns
+    -------
+    theta0, B1 : numpy.ndarray
+        [rad]
+    state : RotorState
+        The rotor state at the solution (a1, b1, alpha_TPP, mu, C_T, inflow).
+    """
+    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
+    fx_t = np.asarray(force_x, dtype=float)
+    fz_t = np.asarray(force_z, dtype=float)
+    shape = np.broadcast_shapes(np.shape(u), np.shape(w), np.shape(q), fx_t.shape, fz_t.shape)
+    if guess is None:
+        th = np.full(shape, 0.25)
+        b1c = np.zeros(shape)
+    else:
+        th = np.broadcast_to(np.asarray(guess[0], float), shape).copy()
+        b1c = np.broadcast_to(np.asarray(guess[1], float), shape).copy()
+    scale = np.maximum(np.hypot(fx_t, fz_t), 1.0)
+    lam = None
+    eps = 1e-6
+
+    def force(th_, b1_, lam_):
+        st = rotor_state(rotor, rho, u, w, q, th_, A1, b1_, shaft_tilt, lambda_guess=lam_)
+        fx = st.thrust_hp * ss + st.hforce_hp * cs
+        fz = st.thrust_hp * cs - st.hforce_hp * ss
+        return fx, fz, st
+
+    for _ in range(max_iter):
+        fx, fz, st = force(th, b1c, lam)
+        lam = st.lambda_hp
+        rx, rz = fx - fx_t, fz - fz_t
+        if np.all(np.hypot(rx, rz) <= rtol * scale):
+            return th, b1c, st
+        fx1, fz1, _ = force(th + eps, b1c, lam)
+        fx2, fz2, _ = force(th, b1c + eps, lam)
+        j11, j21 = (fx1 - fx) / eps, (fz1 - fz) / eps
+        j12, j22 = (fx2 - fx) / eps, (fz2 - fz) / eps
+        det = j11 * j22 - j12 * j21
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d_th = (j22 * rx - j12 * rz) / det
+            d_b1 = (-j21 * rx + j11 * rz) / det
+        d_th = np.clip(np.nan_to_num(d_th), -0.1, 0.1)
+        d_b1 = np.clip(np.nan_to_num(d_b1), -0.1, 0.1)
+        th, b1c = th - d_th, b1c - d_b1
+    raise ConvergenceError(
+        f"controls for rotor force: no converged collective/cyclic in {max_iter} Newton steps (force residual "
+        f"{np.max(np.hypot(rx, rz)):.3g} N); the requested rotor force is probably outside what the rotor can "
+        "deliver at this speed"
+    )
