@@ -473,3 +473,28 @@ def _tip_gamma_table(condition):
     from tablegen.wake.strength import tip_vortex_strength
 
     return tip_vortex_strength(condition, np.linspace(0.0, 2.0 * math.pi, 1441))[0]
+
+
+def bvi_acoustic_loads(condition, rotor, options: WakeOptions | None = None, source: str = "bvi"):
+    """The "bvi" strip-load history of a table point in the acoustics' layout (docs/acoustics.md).
+
+    Computes :func:`high_frequency_loads` at the strip centres of the acoustic blade and returns the
+    ``(1, n_span, n_psi, 3)`` array of :func:`tablegen.acoustics.noise.strip_loads` (lift, drag, 0) over
+    the blade's own azimuth, the same for every blade -- ready for
+    ``tablegen.acoustics.condition.condition_noise(..., extra_loads={"bvi": ...})``.
+
+    Parameters
+    ----------
+    condition : tablegen.rotor.tpp.TPPCondition
+    rotor : tablegen.acoustics.geometry.Rotor
+        The acoustic rotor of the same condition (its ``blade.r`` gives the stations).
+    options : WakeOptions, optional
+        ``options.baseline_inflow`` must be the inflow of the low-frequency "loading" source.
+    source : {"bvi", "full"}
+        Difference to the low-frequency loads (default, docs/wake.md) or the full high-frequency loads.
+    """
+    from tablegen.acoustics.noise import strip_loads as acoustic_strip_loads
+
+    hf = high_frequency_loads(condition, x=rotor.blade.r / rotor.radius, options=options)
+    lift, drag = hf.acoustic_loads(source)
+    return acoustic_strip_loads(lift, drag)

@@ -1,0 +1,149 @@
+"""Descent-angle sweep of BVISPL at the seed's three microphone directions (seed §4.2, Fig. 4.6, 4.8, 4.10).
+
+For each steady descent at the given airspeed: trim (seed §3.5) -> rotor-alone table point -> thickness
++ low-frequency loading + "bvi" (high-frequency minus low-frequency loading, docs/wake.md) noise for
+observers moving with the hub at the microphone directions of seed Table 4.2 (targets: advancing side
+140/-30 deg at 280 m, centre 180/-30 deg at 300 m, retreating side 230/-35 deg at 235 m, relative to the
+TPP) -> BVISPL (BPF harmonics 6-40). Free field (no ground reflection), compact loads.
+
+Usage::
+
+    python scripts/descent_sweep.py [--airspeed-kt 60] [--descent-deg 0:10.5:1.5] [--plot sweep.png] [--json]
+
+The flight-test trend (seed §4.2.1): BVISPL peaks for descents of about 4.5-6 deg at 60 kt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+#: Seed Table 4.2 target microphone positions relative to the TPP: (name, azimuth deg, elevation deg, m).
+MICROPHONES = (
+    ("advancing", 140.0, -30.0, 280.0),
+    ("center", 180.0, -30.0, 300.0),
+    ("retreating", 230.0, -35.0, 235.0),
+)
+KT = 0.514444
+
+
+def descent_sweep(aircraft, airspeed, descents, options=None, rho=1.225, inflow="uniform"):
+    """BVISPL [dB] per descent angle and microphone: dict with arrays (n_descent, n_mic) and the conditions.
+
+    Parameters
+    ----------
+    aircraft : tablegen.aircraft.Aircraft
+    airspeed : float
+        True airspeed [m/s].
+    descents : array_like
+        Descent angles [rad], positive = descending (flight path = -descent).
+    options : tablegen.aero.WakeOptions, optional
+    rho : float
+        Density [kg/m^3].
+    inflow : {"uniform", "beddoes"}
+        Low-frequency loading inflow (also the baseline of the "bvi" source).
+    """
+    from dataclasses import replace
+
+    from tablegen.acoustics.condition import condition_noise, rotor_from_condition
+    from tablegen.acoustics.observers import hub_observers
+    from tablegen.aero import WakeOptions, bvi_acoustic_loads
+    from tablegen.trim import trim
+    from tablegen.wake.interactions import wake_report
+
+    options = WakeOptions() if options is None else options
+    options = replace(options, baseline_inflow=inflow)
+    az = np.radians([m[1] for m in MICROPHONES])
+    el = np.radians([m[2] for m in MICROPHONES])
+    dist = np.array([m[3] for m in MICROPHONES])
+    out = {k: [] for k in ("total", "bvi", "loading", "thickness", "oaspl", "alpha_tpp", "mu", "ct", "lambda_tpp",
+                           "miss")}
+    guess = None
+    for d in np.asarray(descents, dtype=float):
+        tr = trim(aircraft, airspeed, -float(d), rho, guess=guess)
+        cond = tr.tpp_condition()
+        rotor = rotor_from_condition(aircraft, cond)
+        bvi = bvi_acoustic_loads(cond, rotor, options)
+        res = condition_noise(
+            aircraft, cond, lambda r: hub_observers(az, el, dist, r.hub_velocity, aircraft.rotor.radius),
+            inflow=inflow, extra_loads={"bvi": bvi},
+        )  # fmt: skip
+        out["total"].append(res.metrics().bvispl_db)
+        out["oaspl"].append(res.metrics().oaspl_db)
+        for s in ("bvi", "loading", "thickness"):
+            out[s].append(res.metrics(s).bvispl_db)
+        out["alpha_tpp"].append(float(cond.alpha_tpp))
+        out["mu"].append(float(cond.mu))
+        out["ct"].append(float(cond.ct))
+        out["lambda_tpp"].append(float(cond.lambda_tpp))
+        out["miss"].append(wake_report(cond, options).miss_distance)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def plot_sweep(descents_deg, result, path, airspeed_kt):
+    """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6), sharey=True)
+    for j, (name, az, el, r) in enumerate(MICROPHONES):
+        ax = axes[j]
+        ax.plot(descents_deg, result["total"][:, j], "o-", label="model: total BVISPL")
+        ax.plot(descents_deg, result["bvi"][:, j], "--", lw=1, label='"bvi" source only')
+        ax.plot(descents_deg, result["thickness"][:, j], ":", lw=1, label="thickness only")
+        ax.axvspan(4.5, 6.0, color="0.85", zorder=0, label="flight-test peak (seed §5.3: 4.5-6 deg)")
+        ax.set_title(f"{name} microphone: az {az:.0f} deg, el {el:.0f} deg, {r:.0f} m", fontsize=10)
+        ax.set_xlabel("descent angle [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("BVISPL, BPF harmonics 6-40 [dB]")
+    axes[0].legend(fontsize=8, loc="lower center")
+    fig.suptitle(f"Descent-angle sweep at {airspeed_kt:g} kt (cf. seed Fig. 4.6, 4.8, 4.10); free field, "
+                 "quasi-steady prescribed wake", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
+    from tablegen.commands._common import parse_values
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--aircraft", default=str(DEFAULT_AIRCRAFT))
+    p.add_argument("--airspeed-kt", type=float, default=60.0)
+    p.add_argument("--descent-deg", default="0:10.5:1.5", help="descent angles [deg] (positive = descending)")
+    p.add_argument("--inflow", default="uniform", choices=["uniform", "beddoes"])
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    aircraft = load_aircraft(args.aircraft)
+    descents = parse_values(args.descent_deg, "--descent-deg")
+    res = descent_sweep(aircraft, args.airspeed_kt * KT, np.radians(descents), inflow=args.inflow)
+    if args.json:
+        print(json.dumps({"descent_deg": descents.tolist(), "microphones": [m[0] for m in MICROPHONES],
+                          **{k: v.tolist() for k, v in res.items()}}, indent=2))
+    else:
+        print(f"{aircraft.name}, {args.airspeed_kt:g} kt: BVISPL [dB] (total; BPF harmonics 6-40)")
+        print("descent [deg]  a_TPP [deg]  miss [c]  " + "  ".join(f"{m[0]:>10}" for m in MICROPHONES))
+        for i, d in enumerate(descents):
+            print(f"{d:13.1f}  {math.degrees(res['alpha_tpp'][i]):11.2f}  "
+                  f"{res['miss'][i] / aircraft.rotor.chord:+8.2f}  "
+                  + "  ".join(f"{v:10.1f}" for v in res["total"][i]))
+        for j, m in enumerate(MICROPHONES):
+            k = int(np.argmax(res["total"][:, j]))
+            print(f"{m[0]}: peak {res['total'][k, j]:.1f} dB at {descents[k]:.1f} deg descent")
+    if args.plot:
+        plot_sweep(descents, res, args.plot, args.airspeed_kt)
+        if not args.json:
+            print(f"plot: {args.plot}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
