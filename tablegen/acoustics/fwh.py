@@ -217,14 +217,17 @@ def _kernel_py(tau, y, v, a, q, qd, f, fd, has_q, has_f, xo, vo, c, period, peri
                     e1 += fr * mdr / (c * r * om3)
                     e2 += (fr - fm) / (r * r * om2) + fr * (mr - msq) / (r * r * om3)
                 tb[k + off] = tk + tt
-                fb[0, k + off] = e0 * inv4pi
-                fb[1, k + off] = e1 * inv4pi
-                fb[2, k + off] = e2 * inv4pi
+                if split:
+                    fb[0, k + off] = e0 * inv4pi
+                    fb[1, k + off] = e1 * inv4pi
+                    fb[2, k + off] = e2 * inv4pi
+                else:
+                    fb[0, k + off] = (e0 + e1 + e2) * inv4pi
             if periodic:
                 tb[0] = tb[n_k] - period
                 tb[n_k + 1] = tb[1] + period
                 tb[n_k + 2] = tb[2] + period
-                for m in range(3):
+                for m in range(3 if split else 1):
                     fb[m, 0] = fb[m, n_k]
                     fb[m, n_k + 1] = fb[m, 1]
                     fb[m, n_k + 2] = fb[m, 2]
@@ -253,10 +256,7 @@ def _kernel_py(tau, y, v, a, q, qd, f, fd, has_q, has_f, xo, vo, c, period, peri
                         out[m, o, jo] += (l0 * fb[m, kk - 1] + l1 * fb[m, kk] + l2 * fb[m, kk + 1]
                                           + l3 * fb[m, kk + 2])  # fmt: skip
                 else:
-                    val = 0.0
-                    for m in range(3):
-                        val += l0 * fb[m, kk - 1] + l1 * fb[m, kk] + l2 * fb[m, kk + 1] + l3 * fb[m, kk + 2]
-                    out[0, o, jo] += val
+                    out[0, o, jo] += l0 * fb[0, kk - 1] + l1 * fb[0, kk] + l2 * fb[0, kk + 1] + l3 * fb[0, kk + 2]
         mr_max[o] = mrm
 
 

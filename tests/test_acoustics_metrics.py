@@ -1,0 +1,65 @@
+"""Spectra and metrics (seed §2.3.1 and §5.2.1 band definitions, IEC 61672-1 A-weighting)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tablegen.acoustics import a_weighting_db, noise_metrics
+from tablegen.acoustics.metrics import P_REF
+from tablegen.errors import InputRangeError
+
+BPF = 13.02  # Bell 206B-3, seed §1.2
+F_REV = BPF / 2
+
+
+def _tones(harmonics, amplitudes, n_rev=2, n_per_rev=1024):
+    n = n_rev * n_per_rev
+    dt = 1.0 / (F_REV * n_per_rev)
+    t = np.arange(n) * dt
+    p = sum(a * np.cos(2 * np.pi * h * BPF * t + 0.3 * h) for h, a in zip(harmonics, amplitudes, strict=True))
+    return p, dt
+
+
+def _spl(a):
+    return 20 * np.log10(a / np.sqrt(2) / P_REF)
+
+
+def test_single_tone_levels_and_parseval():
+    p, dt = _tones([3], [2.0])
+    m = noise_metrics(p, dt, BPF, revolution_frequency=F_REV)
+    assert m.oaspl_db == pytest.approx(_spl(2.0), abs=1e-9)
+    assert m.harmonic_db[2] == pytest.approx(_spl(2.0), abs=1e-9)
+    assert np.sum(m.mean_square) == pytest.approx(np.var(p), rel=1e-12)
+
+
+def test_lf_and_bvispl_bands_include_harmonics_1_to_6_and_6_to_40_inclusive():
+    """LF = BPF harmonics 1..6, BVISPL = 6..40, both ends included (seed: 13-78 Hz and 78-521 Hz)."""
+    h = [1, 6, 7, 40, 41]
+    a = [1.0, 0.5, 0.25, 0.125, 0.0625]
+    p, dt = _tones(h, a)
+    m = noise_metrics(p, dt, BPF, revolution_frequency=F_REV)
+    ms = (np.array(a) ** 2) / 2
+    lv = lambda x: 10 * np.log10(x / P_REF**2)  # noqa: E731
+    assert m.lf_db == pytest.approx(lv(ms[0] + ms[1]), abs=1e-9)
+    assert m.bvispl_db == pytest.approx(lv(ms[1] + ms[2] + ms[3]), abs=1e-9)
+    assert m.oaspl_db == pytest.approx(lv(ms.sum()), abs=1e-9)
+    np.testing.assert_allclose(m.harmonic_db[[0, 5, 6, 39]], _spl(np.array(a[:4])), atol=1e-9)
+
+
+def test_a_weighting_matches_iec_61672_table_values():
+    # IEC 61672-1:2013 Table 3 (class 1 design goals): 10 Hz -70.4, 100 Hz -19.1, 1 kHz 0.0, 10 kHz -2.5
+    np.testing.assert_allclose(a_weighting_db([10.0, 100.0, 1000.0, 10000.0]), [-70.4, -19.1, 0.0, -2.5], atol=0.05)
+
+
+def test_a_weighted_oaspl_of_a_13_hz_tone_is_about_60_db_below_its_level():
+    p, dt = _tones([1], [1.0])
+    m = noise_metrics(p, dt, BPF, revolution_frequency=F_REV)
+    assert m.oaspl_db - m.oaspl_dba == pytest.approx(-a_weighting_db(BPF), abs=1e-9)
+    assert 50 < m.oaspl_db - m.oaspl_dba < 70
+
+
+def test_record_that_is_not_a_whole_number_of_revolutions_is_refused():
+    p, dt = _tones([1], [1.0])
+    with pytest.raises(InputRangeError, match="integer number of revolutions"):
+        noise_metrics(p[:-7], dt, BPF, revolution_frequency=F_REV)
