@@ -66,3 +66,16 @@ def test_impossible_trim_raises_trim_error_naming_the_condition(bell):
 def test_out_of_range_trim_input_is_refused(bell, v, g, field):
     with pytest.raises(InputRangeError, match=field):
         trim(bell, v, g)
+
+
+def test_another_two_bladed_teetering_rotor_is_just_a_new_file():
+    """Nothing in the model is Bell-specific: the generic light-helicopter file loads, trims and simulates."""
+    from tablegen.aircraft import CONFIG_DIR, load_aircraft
+    from tablegen.dynamics import Controls, initial_state, simulate
+
+    a = load_aircraft(CONFIG_DIR / "generic-light-teetering.toml")
+    t = trim(a, 60 * KT, 0.0)
+    assert t.thrust == pytest.approx(a.airframe.mass * 9.80665, rel=0.01)
+    c = Controls(theta0=lambda _: t.theta0, B1=lambda _: t.B1)
+    s = simulate(a, 1.225, initial_state(t), c, 2.0, flapping="first-order", dt=0.004)
+    assert np.degrees(np.abs(s.column("q"))).max() < 0.1
