@@ -19,7 +19,7 @@ def test_noise_json_has_the_public_keys_per_observer_and_source():
     assert len(obs) == 2
     for rec in obs:
         assert KEYS <= set(rec)
-        assert set(rec["sources"]) == {"thickness", "loading"}
+        assert set(rec["sources"]) == {"thickness", "loading", "bvi"}  # bvi on by default (wake issue)
         for lv in rec["sources"].values():
             assert set(lv) == {"oaspl_db", "lf_db", "bvispl_db", "oaspl_dba"}
     assert obs[0]["radius_m"] == pytest.approx(20 * 5.08)

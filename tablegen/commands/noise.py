@@ -38,9 +38,25 @@ def register(sub) -> None:
                    help="flat-plate chordwise loading (seed eq. 3.57), not compact quarter-chord loads")  # fmt: skip
     p.add_argument("--samples", type=int, default=None, metavar="N",
                    help="source and observer samples per revolution (default 256)")  # fmt: skip
+    p.add_argument("--sources", default="thickness,loading,bvi", metavar="LIST",
+                   help="comma-separated sources to compute and sum: thickness, loading (low-frequency), bvi "
+                   "(high-frequency minus low-frequency loading from the prescribed tip-vortex wake, "
+                   "docs/wake.md; with bvi the default --samples is 512). Default: all three")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", metavar="FILE.png", help="plot p'(t) over one revolution per source and observer")
     p.set_defaults(func=run)
+
+
+SOURCES = ("thickness", "loading", "bvi")
+
+
+def parse_sources(text: str) -> list[str]:
+    """``--sources`` value -> list of source labels (wake/BVI engineer's addition)."""
+    names = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in names if v not in SOURCES]
+    if not names or bad:
+        raise InputRangeError(f"--sources: {text!r}; expected a comma-separated subset of {', '.join(SOURCES)}")
+    return names
 
 
 def parse_observer(text: str, rotor_radius: float):
@@ -77,14 +93,27 @@ def run(args) -> int:
     rr = aircraft.rotor.radius
     parsed = [parse_observer(o, rr) for o in args.observer]
     az, el, rad = (np.array(v) for v in zip(*parsed, strict=True))
+    wanted = parse_sources(args.sources)
     n = DEFAULTS["n_tau"] if args.samples is None else int(args.samples)
+    if args.samples is None and "bvi" in wanted:
+        n = max(n, 512)  # BVI pulses: 256 samples/rev is not converged (docs/wake.md)
     if n < 128:
         raise InputRangeError(f"--samples: {n}; expected >= 128 per revolution (the 40th BPF harmonic)")
+    extra = None
+    if "bvi" in wanted:
+        from tablegen.acoustics.condition import rotor_from_condition
+        from tablegen.aero import WakeOptions, bvi_acoustic_loads
+
+        rotor = rotor_from_condition(aircraft, cond, DEFAULTS["n_span"])
+        extra = {"bvi": bvi_acoustic_loads(cond, rotor, WakeOptions(baseline_inflow=args.inflow))}
     res = condition_noise(
         aircraft, cond, lambda rot: hub_observers(az, el, rad, rot.hub_velocity, rr),
         speed_of_sound=float(atm.speed_of_sound), inflow=args.inflow, n_tau=n,
-        n_chord_loading=12 if args.noncompact else 1,
+        n_chord_loading=12 if args.noncompact else 1, extra_loads=extra,
     )  # fmt: skip
+    for name in list(res.sources):
+        if name not in wanted:
+            del res.sources[name]  # the total sums the requested sources only
     total = res.metrics()
     per_source = {name: res.metrics(name) for name in res.sources}
     observers = []
