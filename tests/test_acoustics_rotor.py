@@ -196,3 +196,32 @@ def test_halving_dt_and_doubling_panels_changes_oaspl_less_than_0p2_db(bell):
 
     delta = np.abs(run(2) - run(1))
     assert delta.max() < 0.2, delta
+
+
+def test_without_numba_the_numpy_path_gives_the_same_numbers(tmp_path):
+    """With numba absent (import blocked in a subprocess) "auto" falls back to numpy, same numbers."""
+    import json
+    import subprocess
+    import sys
+
+    code = """
+import sys, json
+sys.modules["numba"] = None  # makes "import numba" fail
+import numpy as np
+from tablegen.acoustics import Blade, BladeMotion, Rotor, hub_observers, hub_velocity_tpp, rotor_noise
+from tablegen.acoustics.fwh import HAVE_NUMBA
+blade = Blade.linear(5.08, 0.15, 0.33, 0.113, -0.19, n_span=6)
+rotor = Rotor(blade, 2, 40.9, BladeMotion(theta0=0.15), hub_velocity_tpp(30.0, -0.03))
+obs = hub_observers(np.pi, -0.5, 100.0, rotor.hub_velocity, 5.08)
+res = rotor_noise(rotor, obs, None, n_tau=64, n_chord=4)
+print(json.dumps({"numba": HAVE_NUMBA, "p": res.sources["thickness"].pressure[0].tolist()}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rec = json.loads(out.stdout)
+    assert rec["numba"] is False
+    blade = Blade.linear(5.08, 0.15, 0.33, 0.113, -0.19, n_span=6)
+    rotor = Rotor(blade, 2, 40.9, BladeMotion(theta0=0.15), hub_velocity_tpp(30.0, -0.03))
+    obs = hub_observers(np.pi, -0.5, 100.0, rotor.hub_velocity, 5.08)
+    here = rotor_noise(rotor, obs, None, n_tau=64, n_chord=4).sources["thickness"].pressure[0]
+    np.testing.assert_allclose(rec["p"], here, rtol=0, atol=1e-10 * np.abs(here).max())
