@@ -29,6 +29,10 @@ MICROPHONES = (
     ("retreating", 230.0, -35.0, 235.0),
 )
 KT = 0.514444
+#: Source/observer samples per revolution. 512 resolves the BVI pulses: with the acoustics' table default
+#: of 256 the advancing-side BVISPL at 60 kt / 4.5 deg comes out 2.5 dB high (converged at 512: 720 changes
+#: it by < 0.05 dB).
+N_TAU = 512
 
 
 def descent_sweep(aircraft, airspeed, descents, options=None, rho=1.225, inflow="uniform"):
@@ -70,7 +74,7 @@ def descent_sweep(aircraft, airspeed, descents, options=None, rho=1.225, inflow=
         bvi = bvi_acoustic_loads(cond, rotor, options)
         res = condition_noise(
             aircraft, cond, lambda r: hub_observers(az, el, dist, r.hub_velocity, aircraft.rotor.radius),
-            inflow=inflow, extra_loads={"bvi": bvi},
+            inflow=inflow, extra_loads={"bvi": bvi}, n_tau=N_TAU,
         )  # fmt: skip
         out["total"].append(res.metrics().bvispl_db)
         out["oaspl"].append(res.metrics().oaspl_db)
