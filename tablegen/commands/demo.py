@@ -1,9 +1,9 @@
 """``tablegen demo``: the main job on the embedded defaults (shipped Bell 206B-3, no arguments needed).
 
-Runs what exists of the pipeline end to end and writes its outputs to ``out/`` (or ``--out-dir``):
-a trim sweep (seed §3.5), the seed's §5.3 longitudinal-cyclic pull-up simulated with the three flapping
-models (CSV + PNG), and, when the acoustics are installed, the noise of the 60 kt level and 6 deg descent
-conditions toward the seed's centre microphone direction.
+Runs the pipeline end to end and writes its outputs to ``out/`` (or ``--out-dir``): a trim sweep (seed
+§3.5), the seed's §5.3 longitudinal-cyclic pull-up simulated with the three flapping models (CSV + PNG),
+and the seed's §4.2 BVI check: thickness + loading + BVI noise toward the centre microphone over a 60 kt
+descent sweep, with the wake geometry and the pressure history of the loudest descent (PNG).
 """
 
 from __future__ import annotations
@@ -69,14 +69,44 @@ def run(args) -> int:
 
 
 def _noise_step(args, out: Path) -> None:
+    """Seed §4.2: BVI noise toward the centre microphone (az 180, el -30, 300 m) over a 60 kt descent sweep."""
     try:
-        from tablegen.commands import noise  # noqa: F401  (the acoustics may not be installed yet)
+        from tablegen.acoustics.condition import condition_noise, rotor_from_condition
+        from tablegen.acoustics.observers import hub_observers
+        from tablegen.aero import WakeOptions, bvi_acoustic_loads
+        from tablegen.wake.interactions import wake_report
     except ImportError:
-        print("[3/3] acoustics not available in this build; skipped")
+        print("[3/3] acoustics or wake model not available in this build; skipped")
         return
+    from tablegen.trim import trim
+
+    aircraft, rho, atm = aircraft_and_density(args)
+    c_sound = float(atm.speed_of_sound)
+    print("[3/3] FW-H noise at 60 kt toward the seed's centre microphone (az 180 deg, el -30 deg, 300 m),"
+          " thickness + loading + BVI")
+    print("   descent [deg]  alpha_TPP [deg]  miss distance [chords]  OASPL [dB]  LF [dB]  BVISPL [dB]")
+    opts = WakeOptions()
+    loudest = None
+    for g in (0.0, -3.0, -4.5, -6.0, -9.0):
+        cond = trim(aircraft, 60 * KT, math.radians(g), rho).tpp_condition()
+        rotor = rotor_from_condition(aircraft, cond)
+        bvi = bvi_acoustic_loads(cond, rotor, opts)
+        res = condition_noise(aircraft, cond, lambda r: hub_observers([math.pi], [math.radians(-30.0)], 300.0,
+                                                                       r.hub_velocity, aircraft.rotor.radius),
+                              speed_of_sound=c_sound,
+                              n_tau=512, extra_loads={"bvi": bvi})
+        m = res.metrics()
+        miss = wake_report(cond, opts).miss_distance / aircraft.rotor.chord
+        bvispl = float(m.bvispl_db[0])
+        print(f"   {0.0 - g + 0.0:13.1f}  {math.degrees(cond.alpha_tpp):+15.2f}  {miss:+22.2f}"
+              f"  {float(m.oaspl_db[0]):10.1f}  {float(m.lf_db[0]):7.1f}  {bvispl:11.1f}")
+        if loudest is None or bvispl > loudest[1]:
+            loudest = (g, bvispl)
     from tablegen.cli import main as cli_main
 
-    print("[3/3] FW-H noise toward the seed's centre microphone direction (az 180, el -30), 60 kt")
-    for g in ("0", "-6"):
-        cli_main(["noise", "--aircraft", args.aircraft, "--airspeed-kt", "60", "--flight-path-deg", g,
-                  "--observer", "180,-30", "--plot", str(out / f"noise_60kt_{g.replace('-', 'm')}deg.png")])
+    g = f"{loudest[0]:g}"
+    tag = g.replace("-", "m").replace(".", "p")
+    cli_main(["wake", "--aircraft", args.aircraft, "--airspeed-kt", "60", "--flight-path-deg", g,
+              "--plot", str(out / f"wake_60kt_{tag}deg.png")])
+    cli_main(["noise", "--aircraft", args.aircraft, "--airspeed-kt", "60", "--flight-path-deg", g,
+              "--observer", "180,-30,300", "--plot", str(out / f"noise_60kt_{tag}deg.png")])
