@@ -73,7 +73,10 @@ def _step(kind, model, revs=4.0, dt=2e-4):
 
 def settling_revs(t, x, x0, xf, band=0.05):
     dev = np.abs(x - xf) > band * np.abs(xf - x0)
-    return t[np.nonzero(dev)[0][-1] + 1] if dev.any() else 0.0
+    if not dev.any():
+        return 0.0
+    last = np.nonzero(dev)[0][-1]
+    return t[last + 1] if last + 1 < len(t) else np.inf
 
 
 @pytest.mark.parametrize("kind", ["collective", "long_cyclic"])
