@@ -86,11 +86,12 @@ def test_step_response_settles_to_quasi_steady_seed_fig_3_7_3_8(kind):
     # both dynamic models reach the quasi-steady state ...
     assert np.allclose(h2[-1], xf, atol=1e-3 * np.abs(xf - x0).max())
     assert np.allclose(h1[-1], xf, atol=1e-3 * np.abs(xf - x0).max())
-    # ... within a few revolutions (seed: a1 settles within 1.4 revolutions, b1 within 2.4, 5 % band);
-    # the dominant longitudinal coefficient of the 2nd-order model settles within 2 revolutions here.
-    major = int(np.argmax(np.abs(xf - x0)))
-    assert settling_revs(t, h2[:, major], x0[major], xf[major]) < 2.0
-    assert settling_revs(t, h1[:, major], x0[major], xf[major]) < 2.0
+    # ... and the longitudinal coefficient settles (5 % band) in about the seed's 1.4 revolutions
+    # (seed §3.2.2.2; measured 1.39 rev second order, 1.49 rev first order with the estimated Lock number 5.0).
+    # The quasi-steady b1 does not change (eq. 3.41 has no theta0 or B1), so only a1 is timed.
+    assert abs(xf[1] - x0[1]) < 1e-12
+    assert 1.0 < settling_revs(t, h2[:, 0], x0[0], xf[0]) < 1.8
+    assert 1.0 < settling_revs(t, h1[:, 0], x0[0], xf[0]) < 1.8
 
 
 def test_strip_loads_integrate_to_the_closed_form_rotor_loads_e14_e16_e30(bell):
