@@ -1,0 +1,458 @@
+"""Tip-vortex wake of a manoeuvre: the time-integrated wake driven by a flight simulation (seed §4.4.2, §5.3).
+
+:func:`maneuver_wake` takes a :class:`tablegen.dynamics.Simulation` and convects the nodes of
+:class:`tablegen.wake.geometry.TimeIntegratedWake` with the node velocity of seed eq. (3.44), starting from
+the quasi-steady wake of the initial trimmed state (seed §4.4.2: "during the level flight region, the two
+models produce identical wake geometries"). At the same instants it also evaluates the quasi-steady wake
+(eqs. 3.52-3.54) of the instantaneous (mu, alpha_TPP, lambda) -- the Q-SAM approximation -- so that both
+wake models are measured with the same miss-distance definition (:func:`tablegen.wake.interactions.wake_report`).
+
+Kinematics (SI, radians; frames of docs/frames.md)
+-------------------------------------------------
+Body -> TPP rotation, from the shaft tilt (A.5) and the TPP flapping relative to the shaft (A.14):
+
+    ``T_BT(theta_S, a1, b1) = T^{S/T}(a1, b1) T^{B/S}(theta_S)``, ``v_T = T_BT v_B``
+
+For ``b1 = 0`` this is a rotation by ``theta_S + a1`` about the starboard axis, with rows
+``i_T = (-cos(theta_S + a1), 0, sin(theta_S + a1))`` and ``k_T = (-sin(theta_S + a1), 0, -cos(theta_S + a1))``
+in body axes (x fwd, z down). With ``b1`` the rows of A.14 are used as printed (they are orthonormal and
+right-handed).
+
+Velocity of the TPP origin relative to the air (no wind), seed eqs. (3.44) and (C.7):
+
+    ``V_H = V_B/I + omega_B/I x r_H/B = (u + q z_H, 0, w - q x_H)`` in body axes,
+
+rotated to TPP axes. The wake frame's origin is the centre of the tip circle, ``c = R sin(a0) k_T`` above the
+hub (:mod:`tablegen.wake.geometry`); its velocity ``V_H + omega_T x c`` is passed to the wake, which makes
+``- omega_T x r_V/C`` of the wake class equal to eq. (3.44)'s ``- omega_T x r_V/H`` exactly.
+
+TPP angular velocity in TPP axes, ``omega_T = omega_B/I + omega_T/S``, from the rows of A.14
+(``omega . i_T = dj_T/dt . k_T`` etc.):
+
+    ``omega_T/S = (-b1dot, a1dot cos b1, a1dot sin b1)``, ``omega_B/I = q (0, cos b1, sin b1)``
+
+so about the starboard axis ``(q + a1dot) cos b1``. The longitudinal dynamics have no roll or yaw (p = r = 0);
+the lateral TPP motion (b1, b1dot relative to the shaft) is included by default (``lateral=False`` drops it:
+then ``omega_T = (0, q + a1dot, 0)`` and the rotation uses theta_S + a1 only).
+
+The simulation is sampled at its own step; the wake steps at ``dt_w = dpsi / Omega``. The states are linearly
+interpolated to the middle of each wake step (the inputs of one Heun step are frozen there, which keeps the
+scheme second order). ``a1dot, b1dot`` are the states of the second-order flapping model; for the first-order
+and quasi-steady models (whose rate columns are not integrated) they are the time derivative of the recorded
+a1, b1 (``numpy.gradient``).
+
+Inflow: Beddoes' distribution (eq. 3.45) with the current momentum inflow ``lambda_i0 = lambda_TPP +
+mu tan(alpha_TPP)`` (D.16) of the simulation. Circulation of released nodes: seed eqs. (3.42)-(3.43),
+:func:`tablegen.wake.strength.tip_vortex_strength` on the TPP table point of the current (mu, alpha_TPP, C_T)
+(:func:`tablegen.rotor.tpp.tpp_condition`). Outside that function's range (mu <= 0.45, |alpha_TPP| <= 30 deg,
+0 < C_T <= 0.05) the point is clamped into it and the step is counted in ``ManeuverWake.n_clamped``.
+
+Miss distance: over each report interval, every blade in turn is the reference blade at every wake step, and
+its crossings with the projected filaments on the outer half span are collected with
+:func:`tablegen.wake.interactions.blade_wake_crossings` (filament index relabelled relative to the reference
+blade, so 0 = its own filament, as in ``wake_report``). ``miss`` is the signed vortex height above the
+(coned) blade of the closest crossing; ``mean_adv`` the mean height above the blade of the crossings with
+``0 < psi < 180 deg`` -- both the definitions of ``wake_report``. In steady flight one revolution of all
+blades gives exactly ``wake_report``'s numbers (with node spacing = azimuth step).
+
+References
+----------
+.. [1] Seed dissertation, eqs. (2.3), (3.42)-(3.45), (3.52)-(3.54), (A.5)-(A.6), (A.14)-(A.15), (C.3), (C.7);
+       §4.4.2 (comparison of the wake models in a pull-up), §5.3 (Fig. 5.16, 5.24, 5.32).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tablegen.errors import InputRangeError
+from tablegen.wake.geometry import TimeIntegratedWake, quasi_steady_wake
+from tablegen.wake.interactions import MIN_AGE, Crossings, blade_wake_crossings, group_interactions
+
+
+def body_to_tpp(shaft_tilt, a1, b1=0.0):
+    """Rotation matrices body -> TPP axes, ``T^{S/T}(a1, b1) T^{B/S}(theta_S)``, seed eqs. (A.5), (A.14).
+
+    Parameters
+    ----------
+    shaft_tilt : float
+        theta_S [rad], positive tilted back.
+    a1, b1 : array_like
+        Longitudinal and lateral TPP flapping relative to the shaft [rad] (a1 > 0 back, b1 > 0 starboard).
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``v_T = M @ v_B`` (body x fwd, y stbd, z down -> TPP x aft, y stbd, z up).
+    """
+    a1 = np.asarray(a1, dtype=float)
+    b1 = np.broadcast_to(np.asarray(b1, dtype=float), a1.shape)
+    ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b1), np.sin(b1)
+    z = np.zeros_like(a1)
+    t_st = np.stack([
+        np.stack([-ca, z, sa], -1),
+        np.stack([sa * sb, cb, ca * sb], -1),
+        np.stack([-sa * cb, sb, -ca * cb], -1),
+    ], -2)  # A.14, rows = TPP unit vectors in shaft axes
+    c, s = math.cos(shaft_tilt), math.sin(shaft_tilt)
+    t_bs = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])  # A.5
+    return t_st @ t_bs
+
+
+def tpp_kinematics(aircraft, u, w, q, a1, b1, a1dot, b1dot, lateral=True):
+    """Air-relative velocity of the TPP origin and TPP angular velocity, in TPP axes (seed eqs. 3.44, C.7).
+
+    Parameters
+    ----------
+    aircraft : tablegen.aircraft.Aircraft
+        Uses ``airframe.shaft_tilt``, ``hub_x``, ``hub_z`` and ``rotor.radius``, ``rotor.precone``.
+    u, w : array_like
+        CG velocity in body axes [m/s] (u fwd, w down).
+    q : array_like
+        Pitch rate [rad/s], nose up.
+    a1, b1 : array_like
+        TPP flapping relative to the shaft [rad].
+    a1dot, b1dot : array_like
+        Their rates [rad/s].
+    lateral : bool
+        Include b1 and b1dot (see the module docstring); False: b1 = b1dot = 0.
+
+    Returns
+    -------
+    v_origin : ndarray, shape (..., 3)
+        Velocity of the centre of the tip circle relative to the air, TPP axes [m/s].
+    omega_t : ndarray, shape (..., 3)
+        omega_B/I + omega_T/S in TPP axes [rad/s].
+    """
+    af, rotor = aircraft.airframe, aircraft.rotor
+    u, w, q, a1 = (np.asarray(v, dtype=float) for v in (u, w, q, a1))
+    b1 = np.asarray(b1, dtype=float) if lateral else np.zeros_like(a1)
+    b1dot = np.asarray(b1dot, dtype=float) if lateral else np.zeros_like(a1)
+    m = body_to_tpp(af.shaft_tilt, a1, b1)
+    v_hub_b = np.stack([u + q * af.hub_z, np.zeros_like(u), w - q * af.hub_x], -1)  # V_B/I + omega x r_H/B
+    v_hub = np.einsum("...ij,...j->...i", m, v_hub_b)
+    rate = q + np.asarray(a1dot, dtype=float)
+    omega_t = np.stack([-b1dot, rate * np.cos(b1), rate * np.sin(b1)], -1)
+    c = np.array([0.0, 0.0, rotor.radius * math.sin(rotor.precone)])  # tip-circle centre above the hub
+    return v_hub + np.cross(omega_t, c), omega_t
+
+
+@dataclass
+class WakeSnapshot:
+    """Node positions of both wake models at one instant (for plots, seed Fig. 5.16)."""
+
+    t: float  # [s]
+    revolution: float  # revolutions since the start [-]
+    psi: float  # azimuth of blade 0 [rad]
+    nodes: np.ndarray  # time-integrated wake, (n_blades, n_nodes, 3), TPP axes [m]
+    nodes_qs: np.ndarray  # quasi-steady wake of the instantaneous state, same layout [m]
+    alpha_tpp: float  # [rad]
+    theta_b: float  # body pitch attitude [rad]
+    tpp_pitch: float  # TPP pitch attitude to the horizon theta_B + theta_S + a1 [rad] (nose up > 0)
+    flight_path: float  # [rad], climb > 0
+    mu: float
+    ct: float
+
+
+@dataclass
+class IntervalReport:
+    """Miss distance of one report interval for one wake model (definitions of ``wake_report``)."""
+
+    miss: float  # signed height of the vortex above the blade at the closest crossing [m] (nan: none)
+    miss_psi: float  # [rad]
+    miss_x: float  # r/R [-]
+    mean_adv: float  # mean vortex height above the blade, crossings with 0 < psi < 180 deg [m]
+    crossings: Crossings
+    interactions: list
+
+
+@dataclass
+class ManeuverWake:
+    """Result of :func:`maneuver_wake`; one entry per report interval unless noted.
+
+    Attributes
+    ----------
+    t_start, t_end : ndarray
+        Interval limits [s].
+    alpha_tpp, mu, ct, theta_b : ndarray
+        State at the middle of each interval (interpolated) [rad, -, -, rad].
+    ti, qs : list of IntervalReport
+        Time-integrated and quasi-steady wake.
+    snapshots : list of WakeSnapshot
+    n_clamped : int
+        Wake steps whose table point for the circulation was clamped into ``tpp_condition``'s range.
+    n_steps, dpsi, turns, interval_revs, lateral, scheme : run settings.
+    """
+
+    t_start: np.ndarray
+    t_end: np.ndarray
+    alpha_tpp: np.ndarray
+    mu: np.ndarray
+    ct: np.ndarray
+    theta_b: np.ndarray
+    ti: list
+    qs: list
+    snapshots: list = field(default_factory=list)
+    n_clamped: int = 0
+    n_steps: int = 0
+    dpsi: float = math.radians(1.0)
+    turns: float = 4.0
+    interval_revs: float = 1.0
+    lateral: bool = True
+    scheme: str = "heun"
+
+    @property
+    def t_mid(self) -> np.ndarray:
+        return 0.5 * (self.t_start + self.t_end)
+
+    def miss(self, model="ti") -> np.ndarray:
+        """Closest signed miss distance per interval [m] of ``"ti"`` or ``"qs"``."""
+        return np.array([r.miss for r in (self.ti if model == "ti" else self.qs)])
+
+    def mean_adv(self, model="ti") -> np.ndarray:
+        """Mean advancing-side vortex height above the blade per interval [m]."""
+        return np.array([r.mean_adv for r in (self.ti if model == "ti" else self.qs)])
+
+
+def _rates(sim):
+    """a1dot, b1dot [rad/s] of the simulation (states for second order, d/dt of a1, b1 otherwise)."""
+    if sim.flapping == "second-order":
+        return sim.y[:, 6], sim.y[:, 7]
+    if len(sim.t) < 2:
+        return np.zeros_like(sim.a1), np.zeros_like(sim.b1)
+    return np.gradient(sim.a1, sim.t), np.gradient(sim.b1, sim.t)
+
+
+def _clamped_condition(aircraft, mu, alpha, ct, rho):
+    from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
+
+    mu_c = np.clip(mu, 0.0, MU_MAX)
+    al_c = np.clip(alpha, -ALPHA_MAX, ALPHA_MAX)
+    ct_c = np.clip(ct, 1e-6, 0.05)
+    clamped = (mu_c != mu) | (al_c != alpha) | (ct_c != ct)
+    return tpp_condition(aircraft, mu_c, al_c, ct_c, rho), clamped
+
+
+def _report(c: Crossings, dpsi) -> IntervalReport:
+    inter = group_interactions(c, dpsi)
+    if c.psi.size == 0:
+        return IntervalReport(math.nan, math.nan, math.nan, math.nan, c, inter)
+    k = int(np.argmin(np.abs(c.miss)))
+    adv = np.sin(c.psi) > 0
+    mean_adv = float(np.mean(c.miss[adv])) if np.any(adv) else math.nan
+    return IntervalReport(float(c.miss[k]), float(c.psi[k]), float(c.x[k]), mean_adv, c, inter)
+
+
+def _concat(parts) -> Crossings:
+    names = ("psi", "x", "miss", "age", "source_blade", "angle", "gamma")
+    if not parts:
+        return Crossings(*(np.empty(0, dtype=int if n == "source_blade" else float) for n in names))
+    return Crossings(*(np.concatenate([getattr(p, n) for p in parts]) for n in names))
+
+
+def _all_blade_crossings(psi0, nodes, gamma, age, radius, a0, x_min, min_age):
+    """Crossings of every blade in turn as the reference blade, filament index relative to it."""
+    nb = nodes.shape[1]
+    out = []
+    for k in range(nb):
+        c = blade_wake_crossings(psi0 + 2.0 * math.pi * k / nb, nodes, gamma, age, radius, a0, x_min=x_min,
+                                 min_age=min_age)
+        c.source_blade = np.mod(c.source_blade - k, nb)
+        c.psi = np.mod(c.psi, 2.0 * math.pi)
+        out.append(c)
+    return _concat(out)
+
+
+def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapshot_revs=5.0, scheme="heun",
+                  lateral=True, x_min=0.5, min_age=MIN_AGE, t_end=None, chunk=90):
+    """Time-integrated tip-vortex wake through a simulated manoeuvre, seed eq. (3.44) (see module docstring).
+
+    Parameters
+    ----------
+    aircraft : tablegen.aircraft.Aircraft
+        The aircraft that was simulated (with the manoeuvre's changes applied).
+    sim : tablegen.dynamics.Simulation
+        Flight simulation; its first sample is the trimmed state the wake starts from.
+    rho : float
+        Air density of the simulation [kg/m^3] (for the tip-vortex strength).
+    options : tablegen.aero.WakeOptions, optional
+        Only ``turns`` (wake length [rev]) and ``dpsi`` (azimuth step = node spacing = wake step [rad]) are
+        used; the core and Biot-Savart backend are not involved (no induced velocity is computed here).
+    interval_revs : float
+        Length of a report interval [rev]; at least ``1 / n_blades`` (every azimuth seen once by some blade).
+    snapshot_revs : float
+        Node snapshots every this many revolutions [rev], and at the start and the end (seed Fig. 5.16: 5).
+    scheme : {"heun", "euler"}
+        Node integration (``euler``: the seed's eq. 2.3).
+    lateral : bool
+        Include the lateral TPP flapping b1, b1dot in the kinematics.
+    x_min : float
+        Inner end of the span for crossings [-] (seed: outer half).
+    min_age : float
+        Filament parts younger than this are not interactions [rad].
+    t_end : float, optional
+        Stop time [s]; default the end of the simulation.
+    chunk : int
+        Wake steps evaluated together for the crossings (memory vs speed only).
+
+    Returns
+    -------
+    ManeuverWake
+    """
+    from tablegen.aero import WakeOptions
+    from tablegen.wake.strength import tip_vortex_strength
+
+    options = WakeOptions() if options is None else options
+    turns, dpsi = float(options.turns), float(options.dpsi)
+    rotor = aircraft.rotor
+    nb, radius, omega, a0 = rotor.n_blades, rotor.radius, rotor.omega, float(rotor.precone)
+    t = np.asarray(sim.t, dtype=float)
+    if t.size < 2:
+        raise InputRangeError("wake: the simulation has fewer than two samples")
+    t_stop = t[-1] if t_end is None else min(float(t_end), t[-1])
+    steps_per_rev = 2.0 * math.pi / dpsi
+    if not interval_revs * nb >= 1.0 - 1e-9:
+        raise InputRangeError(f"wake: interval_revs = {interval_revs}; expected >= 1/n_blades = {1 / nb:g} rev")
+    if not snapshot_revs > 0:
+        raise InputRangeError(f"wake: snapshot_revs = {snapshot_revs}; expected > 0 rev")
+    dt_w = dpsi / omega
+    n_steps = math.floor((t_stop - t[0]) / dt_w + 1e-9)
+    m_int = max(1, round(interval_revs * steps_per_rev))
+    n_int = n_steps // m_int
+    if n_int < 1:
+        raise InputRangeError(f"wake: the simulation ({t_stop - t[0]:.3f} s) is shorter than one report interval "
+                              f"({m_int * dt_w:.3f} s)")
+    n_steps = n_int * m_int
+    m_snap = max(1, round(snapshot_revs * steps_per_rev))
+
+    # states at the step instants (for the quasi-steady wake and the crossings) and at mid-steps (convection)
+    t_n = t[0] + dt_w * np.arange(n_steps + 1)
+    t_h = t_n[:-1] + 0.5 * dt_w
+    a1dot, b1dot = _rates(sim)
+    col = {name: sim.y[:, i] for i, name in enumerate(("u", "w", "q", "theta_b"))}
+    series = {"u": col["u"], "w": col["w"], "q": col["q"], "theta_b": col["theta_b"], "a1": sim.a1, "b1": sim.b1,
+              "a1dot": a1dot, "b1dot": b1dot, "mu": sim.mu, "alpha": sim.alpha_tpp, "ct": sim.ct,
+              "lam": sim.lambda_tpp}
+
+    def at(times):
+        return {k: np.interp(times, t, v) for k, v in series.items()}
+
+    sn, sh = at(t_n), at(t_h)
+    for s in (sn, sh):
+        s["li0"] = np.maximum(s["lam"] + s["mu"] * np.tan(s["alpha"]), 0.0)  # D.16
+    v_h, w_h = tpp_kinematics(aircraft, sh["u"], sh["w"], sh["q"], sh["a1"], sh["b1"], sh["a1dot"], sh["b1dot"],
+                              lateral=lateral)
+
+    # circulation released at each step (eqs. 3.42-3.43 on the clamped table point of the current loads)
+    cond_all, clamped = _clamped_condition(aircraft, sn["mu"][:, None], sn["alpha"][:, None], sn["ct"][:, None], rho)
+    psi0 = 0.0
+    psi_n = psi0 + dpsi * np.arange(n_steps + 1)
+    psi_k = psi_n[:, None] + 2.0 * math.pi * np.arange(nb)[None, :] / nb
+    gam_new, _ = tip_vortex_strength(cond_all, psi_k)
+    n_clamped = int(np.count_nonzero(clamped))
+
+    cond0, _ = _clamped_condition(aircraft, sn["mu"][0], sn["alpha"][0], sn["ct"][0], rho)
+    grid = np.linspace(0.0, 2.0 * math.pi, 721)
+    g_tab, _ = tip_vortex_strength(cond0, grid)
+    wake = TimeIntegratedWake.from_quasi_steady(
+        psi0, dpsi, turns, nb, radius, omega, float(sn["mu"][0]), float(sn["alpha"][0]), float(sn["li0"][0]),
+        gamma=lambda phi: np.interp(np.mod(phi, 2.0 * math.pi), grid, g_tab), scheme=scheme)
+    n_nodes = wake.nodes.shape[1]
+    age = dpsi * np.arange(n_nodes)
+
+    def qs_nodes(idx):
+        pk = psi_k[idx][:, :, None]
+        x, y, z = quasi_steady_wake(pk, age[None, None, :], sn["mu"][idx][:, None, None],
+                                    sn["alpha"][idx][:, None, None], sn["li0"][idx][:, None, None], radius)
+        return np.stack([x, y, z], axis=-1)
+
+    ti_parts: list[list] = [[] for _ in range(n_int)]
+    qs_parts: list[list] = [[] for _ in range(n_int)]
+    snaps = []
+    buf_idx, buf_nodes, buf_gam = [], [], []
+
+    def flush():
+        if not buf_idx:
+            return
+        idx = np.array(buf_idx)
+        nodes = np.stack(buf_nodes)
+        gam = np.stack(buf_gam)
+        nq = qs_nodes(idx)
+        for j in np.unique(np.minimum(idx // m_int, n_int - 1)):
+            sel = np.minimum(idx // m_int, n_int - 1) == j
+            ti_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nodes[sel], gam[sel], age, radius, a0, x_min,
+                                                    min_age))
+            qs_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nq[sel], gam[sel], age, radius, a0, x_min,
+                                                    min_age))
+        buf_idx.clear()
+        buf_nodes.clear()
+        buf_gam.clear()
+
+    def record(n):
+        # steps 0 .. n_steps - 1 are measured (interval j = steps j*m .. (j+1)*m - 1)
+        if n < n_steps:
+            buf_idx.append(n)
+            buf_nodes.append(wake.nodes.copy())
+            buf_gam.append(wake.gamma.copy())
+            if len(buf_idx) >= chunk:
+                flush()
+        if n % m_snap == 0 or n == n_steps:
+            th = float(sn["theta_b"][n])
+            gam_fp = th - math.atan2(float(np.interp(t_n[n], t, col["w"])), float(np.interp(t_n[n], t, col["u"])))
+            snaps.append(WakeSnapshot(
+                t=float(t_n[n]), revolution=n / steps_per_rev, psi=float(psi_n[n]), nodes=wake.nodes.copy(),
+                nodes_qs=qs_nodes(np.array([n]))[0], alpha_tpp=float(sn["alpha"][n]), theta_b=th,
+                tpp_pitch=th + aircraft.airframe.shaft_tilt + float(sn["a1"][n]), flight_path=gam_fp,
+                mu=float(sn["mu"][n]), ct=float(sn["ct"][n])))
+
+    record(0)
+    for n in range(n_steps):
+        wake.step(v_h[n], float(sh["li0"][n]), float(sh["lam"][n]), float(sh["mu"][n]),
+                  tpp_angular_velocity=w_h[n], new_gamma=gam_new[n + 1])
+        record(n + 1)
+    flush()
+
+    mid = at(t[0] + dt_w * (m_int * (np.arange(n_int) + 0.5)))
+    return ManeuverWake(
+        t_start=t[0] + dt_w * m_int * np.arange(n_int), t_end=t[0] + dt_w * m_int * (np.arange(n_int) + 1),
+        alpha_tpp=mid["alpha"], mu=mid["mu"], ct=mid["ct"], theta_b=mid["theta_b"],
+        ti=[_report(_concat(p), dpsi) for p in ti_parts], qs=[_report(_concat(p), dpsi) for p in qs_parts],
+        snapshots=snaps, n_clamped=n_clamped, n_steps=n_steps, dpsi=dpsi, turns=turns,
+        interval_revs=m_int / steps_per_rev, lateral=lateral, scheme=scheme)
+
+
+def fly_maneuver(aircraft, maneuver, rho, flapping="second-order", dt=0.005):
+    """Trim at the manoeuvre's entry condition and simulate it (as ``tablegen simulate`` does).
+
+    Parameters
+    ----------
+    aircraft : tablegen.aircraft.Aircraft
+        Before the manoeuvre's changes (they are applied here).
+    maneuver : tablegen.maneuver.Maneuver
+    rho : float
+        Air density [kg/m^3].
+    flapping : {"second-order", "first-order", "quasi-steady"}
+    dt : float
+        Simulation step [s].
+
+    Returns
+    -------
+    aircraft, trim_result, simulation
+    """
+    from tablegen.dynamics import Controls, initial_state, simulate
+    from tablegen.trim import trim
+
+    aircraft = maneuver.apply(aircraft)
+    tr = trim(aircraft, maneuver.airspeed, maneuver.flight_path, rho)
+    off = {k: maneuver.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
+    controls = Controls(
+        theta0=lambda t: tr.theta0 + off["collective"](t),
+        B1=lambda t: tr.B1 + off["long_cyclic"](t),
+        A1=lambda t: tr.A1 + off["lat_cyclic"](t),
+    )
+    sim = simulate(aircraft, rho, initial_state(tr, maneuver.altitude), controls, maneuver.duration,
+                   flapping=flapping, dt=dt)
+    return aircraft, tr, sim
