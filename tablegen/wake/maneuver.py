@@ -165,6 +165,7 @@ class IntervalReport:
     miss_psi: float  # [rad]
     miss_x: float  # r/R [-]
     mean_adv: float  # mean vortex height above the blade, crossings with 0 < psi < 180 deg [m]
+    mean_adv_tpp: float  # the same crossings' mean vortex height above the tip-path plane [m]
     crossings: Crossings
     interactions: list
 
@@ -212,9 +213,10 @@ class ManeuverWake:
         """Closest signed miss distance per interval [m] of ``"ti"`` or ``"qs"``."""
         return np.array([r.miss for r in (self.ti if model == "ti" else self.qs)])
 
-    def mean_adv(self, model="ti") -> np.ndarray:
-        """Mean advancing-side vortex height above the blade per interval [m]."""
-        return np.array([r.mean_adv for r in (self.ti if model == "ti" else self.qs)])
+    def mean_adv(self, model="ti", above="blade") -> np.ndarray:
+        """Mean advancing-side vortex height per interval [m], above the ``"blade"`` or the ``"tpp"``."""
+        key = "mean_adv" if above == "blade" else "mean_adv_tpp"
+        return np.array([getattr(r, key) for r in (self.ti if model == "ti" else self.qs)])
 
 
 def _rates(sim):
@@ -236,14 +238,17 @@ def _clamped_condition(aircraft, mu, alpha, ct, rho):
     return tpp_condition(aircraft, mu_c, al_c, ct_c, rho), clamped
 
 
-def _report(c: Crossings, dpsi) -> IntervalReport:
+def _report(c: Crossings, dpsi, radius, a0) -> IntervalReport:
     inter = group_interactions(c, dpsi)
     if c.psi.size == 0:
-        return IntervalReport(math.nan, math.nan, math.nan, math.nan, c, inter)
+        return IntervalReport(math.nan, math.nan, math.nan, math.nan, math.nan, c, inter)
     k = int(np.argmin(np.abs(c.miss)))
     adv = np.sin(c.psi) > 0
     mean_adv = float(np.mean(c.miss[adv])) if np.any(adv) else math.nan
-    return IntervalReport(float(c.miss[k]), float(c.psi[k]), float(c.x[k]), mean_adv, c, inter)
+    # the blade lies (1 - x) R sin(a0) below the TPP (blade_wake_crossings)
+    z_tpp = c.miss - (1.0 - c.x) * radius * math.sin(a0)
+    mean_tpp = float(np.mean(z_tpp[adv])) if np.any(adv) else math.nan
+    return IntervalReport(float(c.miss[k]), float(c.psi[k]), float(c.x[k]), mean_adv, mean_tpp, c, inter)
 
 
 def _concat(parts) -> Crossings:
@@ -419,7 +424,8 @@ def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapsh
     return ManeuverWake(
         t_start=t[0] + dt_w * m_int * np.arange(n_int), t_end=t[0] + dt_w * m_int * (np.arange(n_int) + 1),
         alpha_tpp=mid["alpha"], mu=mid["mu"], ct=mid["ct"], theta_b=mid["theta_b"],
-        ti=[_report(_concat(p), dpsi) for p in ti_parts], qs=[_report(_concat(p), dpsi) for p in qs_parts],
+        ti=[_report(_concat(p), dpsi, radius, a0) for p in ti_parts],
+        qs=[_report(_concat(p), dpsi, radius, a0) for p in qs_parts],
         snapshots=snaps, n_clamped=n_clamped, n_steps=n_steps, dpsi=dpsi, turns=turns,
         interval_revs=m_int / steps_per_rev, lateral=lateral, scheme=scheme)
 
