@@ -193,3 +193,47 @@ def test_flapping_models_and_errors(bell):
         maneuver_wake(ac, sim, rho, OPTIONS, interval_revs=0.2)
     with pytest.raises(InputRangeError, match="shorter than one report interval"):
         maneuver_wake(ac, sim, rho, OPTIONS, interval_revs=5.0)
+
+
+def test_cli_maneuver_json_csv_and_plot(tmp_path, capsys):
+    import csv
+    import json
+
+    from tablegen.cli import main
+
+    png, table = tmp_path / "m.png", tmp_path / "m.csv"
+    assert main(["wake", "--maneuver", "configs/maneuvers/cyclic-descent-4425.toml", "--turns", "3", "--dpsi-deg",
+                 "2", "--json", "--plot", str(png), "--csv", str(table)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    iv = out["intervals"]
+    assert out["maneuver"] == "cyclic-descent-4425" and out["flapping"] == "second-order"
+    assert len(iv) == 19 and iv[0]["t_start_s"] == 0.0
+    assert iv[-1]["miss_ti_chords"] < 2.5 * iv[0]["miss_ti_chords"] < 0  # the miss distance grows (seed §5.3.4)
+    assert png.stat().st_size > 30_000
+    with open(table) as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 19 and float(rows[0]["miss_qs_m"]) < 0
+    assert main(["wake", "--maneuver", "configs/maneuvers/cyclic-descent-4425.toml", "--turns", "2", "--dpsi-deg",
+                 "3", "--flapping", "quasi-steady", "--interval-revs", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "quasi-steady flapping" in text and "miss TI" in text
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--airspeed-kt", "60"],
+        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--flight-path-deg", "-3"],
+        ["--maneuver", "configs/maneuvers/no-such-file.toml"],
+        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--interval-revs", "0.1"],
+        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--csv", "/no/such/dir/x.csv"],
+        ["--airspeed-kt", "60", "--csv", "x.csv"],
+        ["--airspeed-kt", "60", "--flapping", "first-order"],
+    ],
+)
+def test_cli_maneuver_errors_are_one_line_with_exit_code_2(argv, capsys):
+    from tablegen.cli import main
+
+    assert main(["wake", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("tablegen wake: error:") and err.count("\n") == 1

@@ -16,7 +16,10 @@ def register(sub) -> None:
         description="Quasi-steady prescribed tip-vortex wake (seed eqs. 3.42-3.54) of a trimmed flight "
         "(--airspeed-kt, --flight-path-deg) or a table point (--mu, --alpha-tpp-deg, --ct): the miss "
         "distance of the wake to the blades over the outer half span, and the blade-vortex interaction "
-        "traces (blade azimuth, radius). --plot draws the wake from above and from the side.",
+        "traces (blade azimuth, radius). --plot draws the wake from above and from the side. "
+        "--maneuver FILE.toml instead flies a manoeuvre from trim and convects the time-integrated wake "
+        "(seed eq. 3.44) through it: miss distance per report interval for the time-integrated and the "
+        "quasi-steady wake (seed §4.4.2, §5.3).",
     )
     add_aircraft_args(p)
     add_condition_args(p)
@@ -26,7 +29,17 @@ def register(sub) -> None:
     p.add_argument("--max-interactions", type=int, default=8, metavar="K",
                    help="interaction traces listed, closest first (default 8)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the wake from above and from the side")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the wake from above and from the side "
+                   "(with --maneuver: side views every 5 revolutions and the miss-distance history)")
+    g = p.add_argument_group("manoeuvre (instead of the flight condition)")
+    g.add_argument("--maneuver", metavar="FILE.toml",
+                   help="manoeuvre file (configs/maneuvers/); flown from trim as in 'tablegen simulate'")
+    g.add_argument("--flapping", choices=("second-order", "first-order", "quasi-steady"), default=None,
+                   help="flapping model of the simulation (default second-order; needs --maneuver)")
+    g.add_argument("--interval-revs", type=float, default=None, metavar="N",
+                   help="report interval [rev] (default 1; at least 1/number of blades; needs --maneuver)")
+    g.add_argument("--csv", metavar="FILE.csv", help="miss-distance history, one row per interval "
+                   "(needs --maneuver)")
     p.set_defaults(func=run)
 
 
@@ -39,6 +52,11 @@ def run(args) -> int:
     if args.max_interactions < 0:
         raise InputRangeError(f"--max-interactions: {args.max_interactions}; expected >= 0")
     options = WakeOptions(turns=args.turns, dpsi=math.radians(args.dpsi_deg))
+    if args.maneuver is not None:
+        return run_maneuver(args, options)
+    for name, value in (("--flapping", args.flapping), ("--csv", args.csv), ("--interval-revs", args.interval_revs)):
+        if value is not None:
+            raise InputRangeError(f"{name} needs --maneuver FILE.toml")
     aircraft, cond, tr, _ = condition_from_args(args)
     rep = wake_report(cond, options)
     chord = aircraft.rotor.chord
@@ -84,6 +102,114 @@ def run(args) -> int:
               f"{it['r_over_R_min']:.2f}-{it['r_over_R_max']:.2f}            {it['psi_closest_deg']:5.0f}  "
               f"{it['r_over_R_closest']:.2f}  {it['miss_distance_chords']:+7.2f}  {it['crossing_angle_deg']:9.0f}"
               f"  {it['wake_age_deg']:9.0f}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return 0
+
+
+MANEUVER_CSV_COLUMNS = [
+    "t_start_s", "t_end_s", "revolution", "alpha_tpp_deg", "theta_b_deg", "mu", "ct",
+    "miss_ti_m", "miss_ti_chords", "miss_ti_psi_deg", "miss_ti_r_over_R", "mean_height_adv_ti_m",
+    "mean_height_adv_tpp_ti_m", "n_crossings_ti",
+    "miss_qs_m", "miss_qs_chords", "miss_qs_psi_deg", "miss_qs_r_over_R", "mean_height_adv_qs_m",
+    "mean_height_adv_tpp_qs_m", "n_crossings_qs",
+]
+
+
+def _nan_none(v):
+    return None if v is None or not math.isfinite(v) else v
+
+
+def run_maneuver(args, options) -> int:
+    """``tablegen wake --maneuver FILE.toml``: time-integrated vs quasi-steady wake through a manoeuvre."""
+    import time
+
+    from tablegen.atmosphere import isa
+    from tablegen.commands._common import aircraft_and_density
+    from tablegen.maneuver import load_maneuver
+    from tablegen.wake.maneuver import fly_maneuver, maneuver_wake
+
+    given = [name for name, v in (("--airspeed-kt", args.airspeed_kt), ("--mu", args.mu),
+                                  ("--alpha-tpp-deg", args.alpha_tpp_deg), ("--ct", args.ct)) if v is not None]
+    if args.flight_path_deg != 0.0:
+        given.append("--flight-path-deg")
+    if given:
+        raise InputRangeError(f"--maneuver replaces the flight condition; drop {', '.join(given)}")
+    interval = 1.0 if args.interval_revs is None else args.interval_revs
+    if not (math.isfinite(interval) and interval > 0):
+        raise InputRangeError(f"--interval-revs: {interval}; expected > 0 revolutions")
+    for name, path in (("--csv", args.csv), ("--plot", args.plot)):
+        if path is not None:
+            from pathlib import Path
+
+            if not Path(path).parent.exists():
+                raise InputRangeError(f"{name}: directory {str(Path(path).parent)!r} does not exist")
+    aircraft, _, _ = aircraft_and_density(args)
+    man = load_maneuver(args.maneuver)
+    rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
+    flapping = args.flapping or "second-order"
+    t0 = time.perf_counter()
+    aircraft, tr, sim = fly_maneuver(aircraft, man, rho, flapping=flapping)
+    t1 = time.perf_counter()
+    res = maneuver_wake(aircraft, sim, rho, options, interval_revs=interval)
+    t2 = time.perf_counter()
+    chord = aircraft.rotor.chord
+    rev = 2 * math.pi / aircraft.rotor.omega
+    rows = []
+    for i in range(len(res.t_start)):
+        row = {"t_start_s": float(res.t_start[i]), "t_end_s": float(res.t_end[i]),
+               "revolution": float(res.t_mid[i] / rev), "alpha_tpp_deg": math.degrees(res.alpha_tpp[i]),
+               "theta_b_deg": math.degrees(res.theta_b[i]), "mu": float(res.mu[i]), "ct": float(res.ct[i])}
+        for key, rep in (("ti", res.ti[i]), ("qs", res.qs[i])):
+            row |= {f"miss_{key}_m": rep.miss, f"miss_{key}_chords": rep.miss / chord,
+                    f"miss_{key}_psi_deg": math.degrees(rep.miss_psi), f"miss_{key}_r_over_R": rep.miss_x,
+                    f"mean_height_adv_{key}_m": rep.mean_adv, f"mean_height_adv_tpp_{key}_m": rep.mean_adv_tpp,
+                    f"n_crossings_{key}": int(rep.crossings.psi.size)}
+        rows.append(row)
+    out = {
+        "maneuver": man.name, "aircraft": aircraft.name, "flapping": flapping, "turns": options.turns,
+        "dpsi_deg": math.degrees(options.dpsi), "interval_revs": res.interval_revs,
+        "trim": {"airspeed_kt": tr.airspeed / KT, "flight_path_deg": math.degrees(tr.flight_path),
+                 "alpha_tpp_deg": math.degrees(tr.alpha_tpp)},
+        "n_wake_steps": res.n_steps, "n_clamped_strength": res.n_clamped,
+        "run_time_s": {"simulation": round(t1 - t0, 3), "wake": round(t2 - t1, 3)},
+        "intervals": [{k: _nan_none(v) if isinstance(v, float) else v for k, v in r.items()} for r in rows],
+        "interactions_ti": [[it.to_json(chord) for it in rep.interactions[: args.max_interactions]]
+                            for rep in res.ti],
+    }
+    if args.csv:
+        import csv
+
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(MANEUVER_CSV_COLUMNS)
+            for r in rows:
+                w.writerow([f"{r[c]:.8g}" if isinstance(r[c], float) else r[c] for c in MANEUVER_CSV_COLUMNS])
+        out["csv"] = str(args.csv)
+    if args.plot:
+        from tablegen.wake.plot import plot_maneuver_wake
+
+        plot_maneuver_wake(res, args.plot, aircraft, title=(
+            f"{aircraft.name}, {man.name} ({flapping} flapping): tip-vortex wake, time-integrated (eq. 3.44) "
+            f"vs quasi-steady; {options.turns:g} turns, {math.degrees(options.dpsi):g} deg steps"))
+        out["plot"] = str(args.plot)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{aircraft.name}, {man.name}: {man.duration:g} s from trim at {out['trim']['airspeed_kt']:.1f} kt "
+          f"({flapping} flapping); simulation {t1 - t0:.1f} s, wake {t2 - t1:.1f} s ({res.n_steps} steps)")
+    print(f"wake: {options.turns:g} turns, {math.degrees(options.dpsi):g} deg steps; miss distance over the outer "
+          f"half span per {res.interval_revs:g} rev, time-integrated (eq. 3.44) | quasi-steady (eqs. 3.52-3.54)")
+    if res.n_clamped:
+        print(f"note: {res.n_clamped} wake steps outside the tip-vortex strength's table range (clamped)")
+    print("  t [s]   rev  alpha_TPP  miss TI [c]  adv. height TI [c] | miss QS [c]  adv. height QS [c]  "
+          "(heights above the blade)")
+    for r in rows:
+        print(f"  {0.5 * (r['t_start_s'] + r['t_end_s']):5.2f} {r['revolution']:5.1f}  {r['alpha_tpp_deg']:+7.2f}  "
+              f"{r['miss_ti_chords']:+10.2f}  {r['mean_height_adv_ti_m'] / chord:+15.2f}     | "
+              f"{r['miss_qs_chords']:+10.2f}  {r['mean_height_adv_qs_m'] / chord:+15.2f}")
+    if args.csv:
+        print(f"csv: {args.csv}")
     if args.plot:
         print(f"plot: {args.plot}")
     return 0

@@ -96,3 +96,98 @@ def plot_wake(condition, path, options=None, report=None, title=None):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_maneuver_wake(result, path, aircraft, title=None, max_panels=6):
+    """Wake side views at several instants and the miss-distance history of a manoeuvre (seed Fig. 5.16, 4.56).
+
+    Top: side views (x aft, z up) in TPP axes at the snapshots of ``result`` (every 5 revolutions by default,
+    like seed Fig. 5.16), time-integrated wake (seed eq. 3.44) solid, quasi-steady wake of the instantaneous
+    state (eqs. 3.52-3.54) dashed; the vertical scale is in chords so that the miss distance is visible.
+    Bottom: closest miss distance over the outer half span and mean advancing-side vortex height above the
+    TPP per report interval, both wake models, with alpha_TPP.
+
+    Parameters
+    ----------
+    result : tablegen.wake.maneuver.ManeuverWake
+    path : str or Path
+        Output PNG.
+    aircraft : tablegen.aircraft.Aircraft
+    title : str, optional
+    max_panels : int
+        At most this many snapshots are drawn (evenly picked, first and last kept).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r, chord = aircraft.rotor.radius, aircraft.rotor.chord
+    snaps = result.snapshots
+    if len(snaps) > max_panels:
+        pick = np.unique(np.round(np.linspace(0, len(snaps) - 1, max_panels)).astype(int))
+        snaps = [snaps[i] for i in pick]
+    n = len(snaps)
+    fig = plt.figure(figsize=(max(11.0, 2.6 * n), 9.5))
+    gs = fig.add_gridspec(3, n, height_ratios=[1.25, 1.0, 1.0])
+    zlim = 0.0
+    axes = []
+    for i, s in enumerate(snaps):
+        ax = fig.add_subplot(gs[0, i], sharey=axes[0] if axes else None)
+        axes.append(ax)
+        for k in range(s.nodes.shape[0]):
+            ax.plot(s.nodes_qs[k, :, 0] / r, s.nodes_qs[k, :, 2] / chord, "--", color="0.55", lw=0.9,
+                    label="quasi-steady" if k == 0 else None)
+            ax.plot(s.nodes[k, :, 0] / r, s.nodes[k, :, 2] / chord, "-", color=f"C{k}", lw=1.1,
+                    label=f"time-integrated, blade {k}")
+        ax.plot([-1, 1], [0, 0], "k-", lw=3.5)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xlim(-1.2, 3.0)
+        near = np.abs(s.nodes[..., 0]) <= 3.0 * r
+        zlim = max(zlim, float(np.abs(s.nodes[..., 2][near]).max()) / chord, float(
+            np.abs(s.nodes_qs[..., 2][np.abs(s.nodes_qs[..., 0]) <= 3.0 * r]).max()) / chord)
+        ax.set_title(f"rev {s.revolution:.1f}, t = {s.t:.2f} s\nalpha_TPP {math.degrees(s.alpha_tpp):+.1f} deg, "
+                     f"TPP pitch {math.degrees(s.tpp_pitch):+.1f} deg", fontsize=8)
+        ax.set_xlabel("x/R (aft) [-]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.set_ylabel("height above TPP z/c [chords]", fontsize=8)
+            ax.legend(loc="lower left", fontsize=6)
+        else:
+            plt.setp(ax.get_yticklabels(), visible=False)
+    zl = min(max(zlim * 1.05, 2.0), 12.0)
+    axes[0].set_ylim(-zl, zl)
+    t = result.t_mid
+    ax = fig.add_subplot(gs[1, :])
+    ax.plot(t, result.miss("ti") / chord, "-o", ms=2.5, label="time-integrated wake (eq. 3.44)")
+    ax.plot(t, result.miss("qs") / chord, "--s", ms=2.5, color="0.45", label="quasi-steady wake (eqs. 3.52-3.54)")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_ylabel("closest miss distance\n(outer half span) [chords]", fontsize=8)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    ax.tick_params(labelsize=7)
+    ax2 = fig.add_subplot(gs[2, :], sharex=ax)
+    ax2.plot(t, result.mean_adv("ti", "tpp") / chord, "-o", ms=2.5, label="time-integrated")
+    ax2.plot(t, result.mean_adv("qs", "tpp") / chord, "--s", ms=2.5, color="0.45", label="quasi-steady")
+    ax2.axhline(0.0, color="k", lw=0.6)
+    ax2.set_ylabel("advancing-side mean vortex\nheight above TPP [chords]", fontsize=8)
+    ax2.set_xlabel("time [s]   (report interval "
+                   f"{result.interval_revs:g} rev; vertical lines: snapshots)", fontsize=8)
+    ax2.grid(alpha=0.3)
+    ax2.tick_params(labelsize=7)
+    tw = ax2.twinx()
+    tw.plot(t, np.degrees(result.alpha_tpp), ":", color="C3", label="alpha_TPP")
+    tw.set_ylabel("alpha_TPP [deg]", color="C3", fontsize=8)
+    tw.tick_params(labelsize=7, colors="C3")
+    h1, l1 = ax2.get_legend_handles_labels()
+    h2, l2 = tw.get_legend_handles_labels()
+    ax2.legend(h1 + h2, l1 + l2, fontsize=7, loc="best")
+    for s in snaps:
+        for a in (ax, ax2):
+            a.axvline(s.t, color="0.8", lw=0.8, zorder=0)
+    fig.suptitle(title or "tip-vortex wake through the manoeuvre", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
