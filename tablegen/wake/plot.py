@@ -146,8 +146,8 @@ def plot_maneuver_wake(result, path, aircraft, title=None, max_panels=6):
         near = np.abs(s.nodes[..., 0]) <= 3.0 * r
         zlim = max(zlim, float(np.abs(s.nodes[..., 2][near]).max()) / chord, float(
             np.abs(s.nodes_qs[..., 2][np.abs(s.nodes_qs[..., 0]) <= 3.0 * r]).max()) / chord)
-        ax.set_title(f"rev {s.revolution:.1f}, t = {s.t:.2f} s\nalpha_TPP {math.degrees(s.alpha_tpp):+.1f} deg, "
-                     f"TPP pitch {math.degrees(s.tpp_pitch):+.1f} deg", fontsize=8)
+        ax.set_title(f"rev {s.revolution:.1f}, t = {s.t:.2f} s\n\u03b1_TPP {math.degrees(s.alpha_tpp):+.1f}\u00b0, "
+                     f"TPP pitch {math.degrees(s.tpp_pitch):+.1f}\u00b0", fontsize=8)
         ax.set_xlabel("x/R (aft) [-]", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
