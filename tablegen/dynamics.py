@@ -8,6 +8,12 @@ Right-hand side: eqs. (3.24)-(3.26) for the airframe (with the physical moment s
 :func:`tablegen.airframe.body_loads`), eq. (3.31) for the attitude, and one of three flapping models
 (:mod:`tablegen.rotor.flapping`): second order (3.27-3.30), first order (3.32-3.35, re-derived) or
 quasi-steady (3.36-3.41: a1, b1 algebraic, their entries in ``y`` are kept equal to the algebraic values).
+The recorded ``a1dot, b1dot`` columns are the integrated states (second order), the first-order rates
+(3.32-3.34), or the time derivative of the algebraic a1, b1 (quasi-steady).
+
+The hub velocity seen by the rotor is the CG velocity (u, w): the seed's reduced kinematics (C.23-C.24)
+drop the q x_H, q z_H terms of C.16-C.17 (about 0.26 m/s at 10 deg/s for the Bell 206B-3); the
+time-integrated wake (tablegen.wake.maneuver) keeps them, as eq. (3.44) requires.
 Uniform momentum inflow is solved at every evaluation (non-dynamic inflow, seed §3.2.1).
 
 Integration: classical 4th-order Runge-Kutta with a fixed step (the seed uses an RK4 method, §3.2.2.3).
@@ -174,6 +180,8 @@ def simulate(aircraft, rho, y0, controls: Controls, duration, *, flapping="secon
         b1v = float(st.b1) if qs else y[i, 5]
         if qs:
             y[i, 4], y[i, 5] = a1v, b1v
+        elif flapping == "first-order":
+            y[i, 6], y[i, 7] = k1[4], k1[5]  # record the first-order flapping rates (3.32-3.34)
         for key, val in (("theta0", th0), ("A1", a1c), ("B1", b1c), ("a1", a1v), ("b1", b1v),
                          ("alpha_tpp", st.alpha_tpp), ("ct", st.ct), ("mu", st.mu), ("lambda_tpp", st.lambda_tpp)):
             rec[key][i] = float(val)
@@ -187,6 +195,10 @@ def simulate(aircraft, rho, y0, controls: Controls, duration, *, flapping="secon
         if not np.all(np.isfinite(y[i + 1])):
             raise InputRangeError(f"simulation diverged at t = {t[i + 1]:.3f} s (non-finite state); "
                                   "check the manoeuvre's control inputs")
+    if qs and n > 1:
+        # quasi-steady flapping is algebraic; record its rates as the time derivative of a1, b1
+        y[:, 6] = np.gradient(y[:, 4], t)
+        y[:, 7] = np.gradient(y[:, 5], t)
     return Simulation(t, y, flapping=flapping, **rec)
 
 
