@@ -30,6 +30,13 @@ def test_trim_sweep_table_and_negative_flight_paths():
     assert [round(r["flight_path_deg"], 3) for r in json.loads(p.stdout)] == [-4.5, -4.5]
 
 
+def test_trim_sweep_plot(tmp_path):
+    png = tmp_path / "trim.png"
+    p = run_cli("trim", "--airspeed-kt", "40:100:30", "--flight-path-deg", "-6,0", "--plot", str(png))
+    assert p.returncode == 0, p.stderr
+    assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 10_000
+
+
 def test_simulate_writes_the_time_history_and_plot(tmp_path):
     out, png = tmp_path / "pullup.csv", tmp_path / "pullup.png"
     p = run_cli("simulate", "--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--flapping", "quasi-steady",

@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--flight-path-deg", default="0", metavar="G",
                    help="flight-path angle [deg], negative = descent: a value, list or range (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON (one object, or an array for a sweep)")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw the trim controls, attitudes and alpha_TPP against advance ratio, one curve per "
+                   "flight-path angle (like seed Fig. 3.21-3.22; needs matplotlib: extra [plot])")
     p.set_defaults(func=run)
 
 
@@ -48,6 +51,8 @@ def run(args) -> int:
         for v in speeds:
             prev = trim(aircraft, float(v) * KT, math.radians(float(g)), rho, guess=prev)
             records.append(prev.to_json())
+    if args.plot:
+        plot_trim(records, aircraft.name, args.plot)
     if args.json:
         print(json.dumps(records[0] if len(records) == 1 else records, indent=2))
         return 0
@@ -57,4 +62,39 @@ def run(args) -> int:
     print("  ".join(h.rjust(w) for (_, h, _), w in zip(COLUMNS, widths, strict=True)))
     for row in rows:
         print("  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)))
+    if args.plot:
+        print(f"plot -> {args.plot}")
     return 0
+
+
+def plot_trim(records, name, path) -> None:
+    """Trim sweep plot: controls, flapping, attitude and alpha_TPP vs mu, one line per flight-path angle."""
+    from tablegen.errors import InputRangeError
+
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise InputRangeError("--plot needs matplotlib: pip install 'qsam[plot]'") from None
+    panels = [("collective_deg", "collective theta0 [deg]"), ("long_cyclic_deg", "long. cyclic B1 [deg]"),
+              ("a1_deg", "flapping a1 [deg]"), ("b1_deg", "flapping b1 [deg]"),
+              ("pitch_deg", "pitch attitude [deg]"), ("alpha_tpp_deg", "alpha_TPP [deg]")]
+    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
+    paths = sorted({round(r["flight_path_deg"], 6) for r in records})
+    for g in paths:
+        rs = [r for r in records if round(r["flight_path_deg"], 6) == g]
+        mu = [r["mu"] for r in rs]
+        for ax, (key, _) in zip(axes.flat, panels, strict=True):
+            ax.plot(mu, [r[key] for r in rs], marker="o", ms=3, label=f"{g:+g} deg")
+    for ax, (_, label) in zip(axes.flat, panels, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("advance ratio mu [-]")
+    axes[0, 0].legend(title="flight path", fontsize=8)
+    fig.suptitle(f"{name}: trim (seed §3.5, cf. Fig. 3.21-3.22)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
