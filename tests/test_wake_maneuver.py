@@ -19,13 +19,15 @@ from tablegen.aero import WakeOptions
 from tablegen.atmosphere import isa
 from tablegen.maneuver import load_maneuver
 from tablegen.wake.maneuver import body_to_tpp, fly_maneuver, maneuver_wake, tpp_kinematics
+from tests.conftest import REPO
 
+MANEUVERS = REPO / "configs" / "maneuvers"  # absolute: the tests run from any working directory
 OPTIONS = WakeOptions(turns=3.0, dpsi=math.radians(2.0))
 CHORD = 0.33
 
 
 def _run(bell, name, duration=None, **kw):
-    man = load_maneuver(f"configs/maneuvers/{name}.toml")
+    man = load_maneuver(MANEUVERS / f"{name}.toml")
     if duration is not None:
         man = dataclasses.replace(man, duration=duration)
     rho = float(isa(man.altitude).density)
@@ -182,7 +184,7 @@ def test_time_integrated_wake_lags_the_quasi_steady_wake_by_about_one_revolution
 
 
 def test_flapping_models_and_errors(bell):
-    man = dataclasses.replace(load_maneuver("configs/maneuvers/cyclic-climb-4425.toml"), duration=0.5)
+    man = dataclasses.replace(load_maneuver(MANEUVERS / "cyclic-climb-4425.toml"), duration=0.5)
     rho = float(isa(man.altitude).density)
     ac, _, sim = fly_maneuver(bell, man, rho, flapping="quasi-steady")
     res = maneuver_wake(ac, sim, rho, OPTIONS, interval_revs=1.0)
@@ -202,7 +204,7 @@ def test_cli_maneuver_json_csv_and_plot(tmp_path, capsys):
     from tablegen.cli import main
 
     png, table = tmp_path / "m.png", tmp_path / "m.csv"
-    assert main(["wake", "--maneuver", "configs/maneuvers/cyclic-descent-4425.toml", "--turns", "3", "--dpsi-deg",
+    assert main(["wake", "--maneuver", str(MANEUVERS / "cyclic-descent-4425.toml"), "--turns", "3", "--dpsi-deg",
                  "2", "--json", "--plot", str(png), "--csv", str(table)]) == 0
     out = json.loads(capsys.readouterr().out)
     iv = out["intervals"]
@@ -213,7 +215,7 @@ def test_cli_maneuver_json_csv_and_plot(tmp_path, capsys):
     with open(table) as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 19 and float(rows[0]["miss_qs_m"]) < 0
-    assert main(["wake", "--maneuver", "configs/maneuvers/cyclic-descent-4425.toml", "--turns", "2", "--dpsi-deg",
+    assert main(["wake", "--maneuver", str(MANEUVERS / "cyclic-descent-4425.toml"), "--turns", "2", "--dpsi-deg",
                  "3", "--flapping", "quasi-steady", "--interval-revs", "2"]) == 0
     text = capsys.readouterr().out
     assert "quasi-steady flapping" in text and "miss TI" in text
@@ -222,11 +224,11 @@ def test_cli_maneuver_json_csv_and_plot(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv",
     [
-        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--airspeed-kt", "60"],
-        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--flight-path-deg", "-3"],
-        ["--maneuver", "configs/maneuvers/no-such-file.toml"],
-        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--interval-revs", "0.1"],
-        ["--maneuver", "configs/maneuvers/cyclic-climb-4425.toml", "--csv", "/no/such/dir/x.csv"],
+        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--airspeed-kt", "60"],
+        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--flight-path-deg", "-3"],
+        ["--maneuver", str(MANEUVERS / "no-such-file.toml")],
+        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--interval-revs", "0.1"],
+        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--csv", "/no/such/dir/x.csv"],
         ["--airspeed-kt", "60", "--csv", "x.csv"],
         ["--airspeed-kt", "60", "--flapping", "first-order"],
     ],
