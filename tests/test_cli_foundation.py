@@ -57,6 +57,9 @@ def test_simulate_writes_the_time_history_and_plot(tmp_path):
     (("trim", "--airspeed-kt", "75", "--aircraft", "no/such.toml"), "is not a file"),
     (("trim", "--airspeed-kt", "75", "--altitude-m", "40000"), "altitude_m"),
     (("simulate", "--maneuver", "configs/maneuvers/none.toml", "--out", "x.csv"), "--maneuver"),
+    (("trim", "--airspeed-kt", "75", "--plot", "no/such/dir/trim.png"), "--plot: directory 'no/such/dir'"),
+    (("simulate", "--maneuver", "configs/maneuvers/trim-hold.toml", "--out", "x.csv", "--plot", "no/such/dir/s.png"),
+     "--plot: directory 'no/such/dir'"),
 ])
 def test_bad_cli_input_gives_one_clear_line_and_exit_code_2(args, message):
     p = run_cli(*args)

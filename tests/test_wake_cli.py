@@ -49,6 +49,7 @@ def test_wake_text_output_and_plot(tmp_path, capsys):
         ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--turns", "0"],
         ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--dpsi-deg", "7"],
         ["--mu", "0.15", "--alpha-tpp-deg", "0"],
+        ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--plot", "no/such/dir/wake.png"],
     ],
 )
 def test_bad_input_is_one_line_error_with_exit_code_2(argv, capsys):

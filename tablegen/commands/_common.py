@@ -59,6 +59,14 @@ def condition_from_args(args):
     return aircraft, cond, None, atm
 
 
+def check_output_dir(name: str, path) -> None:
+    """Refuse an output file (``--plot``, ``--out``) whose directory does not exist, before any work is done."""
+    from pathlib import Path
+
+    if path is not None and not Path(path).parent.exists():
+        raise InputRangeError(f"{name}: directory {str(Path(path).parent)!r} does not exist")
+
+
 def parse_values(text: str, name: str) -> np.ndarray:
     """``"75"``, ``"40,60,80"`` or a range ``"40:110:10"`` (start:stop:step, stop included)."""
     try:

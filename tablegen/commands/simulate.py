@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density
+from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_output_dir
 from tablegen.errors import InputRangeError
 
 CSV_COLUMNS = [
@@ -59,6 +59,7 @@ def run(args) -> int:
     out = Path(args.out)
     if not out.parent.exists():
         raise InputRangeError(f"--out: directory {str(out.parent)!r} does not exist")
+    check_output_dir("--plot", args.plot)
     sim = simulate(aircraft, rho, initial_state(tr, man.altitude), controls, man.duration,
                    flapping=args.flapping, dt=args.dt)
     write_csv(sim, out)

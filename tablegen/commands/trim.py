@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, parse_values
+from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_output_dir, parse_values
 
 COLUMNS = [
     ("airspeed_kt", "V [kt]", "{:7.1f}"),
@@ -45,6 +45,7 @@ def run(args) -> int:
     aircraft, rho, _ = aircraft_and_density(args)
     speeds = parse_values(args.airspeed_kt, "--airspeed-kt")
     paths = parse_values(args.flight_path_deg, "--flight-path-deg")
+    check_output_dir("--plot", args.plot)
     records = []
     for g in paths:
         prev = None
