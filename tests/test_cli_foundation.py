@@ -54,6 +54,8 @@ def test_simulate_writes_the_time_history_and_plot(tmp_path):
 @pytest.mark.parametrize(("args", "message"), [
     (("trim", "--airspeed-kt", "500"), "airspeed: 500 kt is outside"),
     (("trim", "--airspeed-kt", "fast"), "--airspeed-kt: 'fast' is not a number"),
+    (("trim", "--airspeed-kt", ","), "--airspeed-kt: ',' is not a number"),
+    (("trim", "--airspeed-kt", "75", "--flight-path-deg", ""), "--flight-path-deg: '' is not a number"),
     (("trim", "--airspeed-kt", "75", "--aircraft", "no/such.toml"), "is not a file"),
     (("trim", "--airspeed-kt", "75", "--altitude-m", "40000"), "altitude_m"),
     (("simulate", "--maneuver", "configs/maneuvers/none.toml", "--out", "x.csv"), "--maneuver"),

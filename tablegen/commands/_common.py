@@ -76,7 +76,10 @@ def parse_values(text: str, name: str) -> np.ndarray:
                 raise ValueError
             n = math.floor((parts[1] - parts[0]) / parts[2] + 1e-9) + 1
             return parts[0] + parts[2] * np.arange(n)
-        return np.array([float(v) for v in text.split(",") if v.strip()])
+        values = np.array([float(v) for v in text.split(",") if v.strip()])
+        if values.size == 0:
+            raise ValueError
+        return values
     except ValueError:
         raise InputRangeError(f"{name}: {text!r} is not a number, a list 'a,b,c' or a range 'start:stop:step' "
                               "with step > 0") from None
