@@ -43,6 +43,17 @@ def test_wake_text_output_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 20_000
 
 
+def test_no_wake_crossing_gives_null_not_nan(capsys):
+    """A quarter-turn wake at high speed never reaches the outer half span: JSON null (NaN is not JSON)."""
+    argv = ["wake", "--mu", "0.4", "--alpha-tpp-deg", "-15", "--ct", "0.0033", "--turns", "0.25"]
+    assert main([*argv, "--json"]) == 0
+    text = capsys.readouterr().out
+    out = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c} in the output"))
+    assert out["n_crossings"] == 0 and out["miss_distance_m"] is None and out["mean_height_advancing_m"] is None
+    assert main(argv) == 0
+    assert "nan" not in capsys.readouterr().out.lower()
+
+
 @pytest.mark.parametrize(
     "argv",
     [

@@ -89,8 +89,8 @@ def run(args) -> int:
 
         plot_wake(cond, args.plot, options, rep)
         out["plot"] = str(args.plot)
-    if args.json:
-        print(json.dumps(out, indent=2))
+    if args.json:  # no crossing of the outer half span (a short wake): null, not NaN (invalid JSON)
+        print(json.dumps({k: _nan_none(v) if isinstance(v, float) else v for k, v in out.items()}, indent=2))
         return 0
     head = f"{aircraft.name}: "
     if tr is not None:
@@ -98,10 +98,15 @@ def run(args) -> int:
     print(head + f"mu = {out['mu']:.3f}, alpha_TPP = {out['alpha_tpp_deg']:+.2f} deg, C_T = {out['ct']:.5f}, "
           f"lambda_TPP = {out['inflow_tpp']:+.4f}")
     print(f"wake: {options.turns:g} turns, quasi-steady (seed eqs. 3.52-3.54), outer half span")
+    if out["n_crossings"] == 0:
+        print(f"no crossing of the wake with the outer half span in {options.turns:g} turns: no miss distance")
+        return 0
     print(f"closest miss distance: {out['miss_distance_m']:+.3f} m = {out['miss_distance_chords']:+.2f} chords "
           f"(vortex {'above' if out['miss_distance_m'] > 0 else 'below'} the blade) at psi = "
           f"{out['miss_psi_deg']:.0f} deg, r/R = {out['miss_r_over_R']:.2f}")
-    print(f"mean vortex height above the blade on the advancing side: {out['mean_height_advancing_m']:+.3f} m")
+    adv = out["mean_height_advancing_m"]
+    print("mean vortex height above the blade on the advancing side: "
+          + (f"{adv:+.3f} m" if math.isfinite(adv) else "no advancing-side crossing"))
     print("BVI interaction traces (closest first):")
     print("  side        psi range [deg]   r/R range    closest: psi [deg]  r/R   miss [c]  angle [deg]  age [deg]")
     for it in inter:
