@@ -22,8 +22,9 @@ METRICS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
 def register(sub) -> None:
     p = sub.add_parser(
         "noise",
-        help="FW-H thickness and loading noise for observers moving with the hub",
-        description="Farassat 1A thickness and low-frequency loading noise (seed §3.4, §5.2) of a trimmed "
+        help="FW-H thickness, loading and BVI noise for observers moving with the hub",
+        description="Farassat 1A thickness, low-frequency loading (seed §3.4, §5.2) and BVI noise (the "
+        "prescribed-wake loads, seed §3.3, §4.2; see --sources) of a trimmed "
         "flight (--airspeed-kt/--flight-path-deg) or a table point (--mu/--alpha-tpp-deg/--ct), for "
         "observers at AZ,EL[,R_M] in the TPP frame moving with the hub.",
     )
