@@ -21,8 +21,16 @@ def imports(pkg: str):
             if isinstance(node, ast.Import):
                 for a in node.names:
                     yield path, a.name
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 yield path, node.module
+            elif isinstance(node, ast.ImportFrom):  # relative: resolve against the file's package
+                package = path.relative_to(REPO).parent.parts
+                base = ".".join(package[: len(package) - (node.level - 1)])
+                if node.module:
+                    yield path, f"{base}.{node.module}"
+                else:  # "from .. import x": x may be a module
+                    for a in node.names:
+                        yield path, f"{base}.{a.name}"
 
 
 def test_tablegen_never_imports_service():
