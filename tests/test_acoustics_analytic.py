@@ -117,6 +117,40 @@ def test_monopole_in_rectilinear_motion_matches_closed_form(backend):
     np.testing.assert_allclose(p[0], exact, atol=1e-4 * peak.max())
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_dipole_in_rectilinear_motion_matches_closed_form(backend):
+    """Constant point force F ẑ on the fluid moving at M = 0.5 along x: p = −∂/∂x_i [F_i / (4π r(1 − M_r))]_ret
+    = −F ∂/∂z (1/(4π S)) = F (1 − M²) z / (4π S³), with the same Doppler distance S as the monopole above
+    (Dowling & Ffowcs Williams, §9.3; its M = 0 limit is the stationary dipole's F cos θ/(4π r²)).
+    Peak error < 1 % (acceptance); observers above and below the path check the sign.
+    """
+    mach = 0.5
+    vel = mach * C
+    f0 = 3.0
+    n = 4000
+    tau = np.linspace(-2.0, 2.0, n)
+    y = np.zeros((1, n, 3))
+    y[0, :, 0] = vel * tau
+    v = np.zeros_like(y)
+    v[0, :, 0] = vel
+    f = np.zeros((1, n, 3))
+    f[0, :, 2] = f0
+    obs = fixed_observers([[0.0, 0.0, -60.0], [20.0, 30.0, -40.0], [-10.0, 5.0, 25.0]])
+    t0 = np.full(3, 0.3)
+    dt = 1e-3
+    n_t = 900
+    p, _ = radiate(tau, y, v, 0 * v, obs, C, force=f, force_dot=np.zeros_like(f), t_start=t0, dt=dt, n_t=n_t,
+                   backend=backend)  # fmt: skip
+    t = t0[:, None] + dt * np.arange(n_t)
+    x = obs.position[:, 0:1] - vel * t
+    rho2 = obs.position[:, 1:2] ** 2 + obs.position[:, 2:3] ** 2
+    s = np.sqrt(x**2 + (1 - mach**2) * rho2)
+    exact = f0 * (1 - mach**2) * obs.position[:, 2:3] / (4 * np.pi * s**3)
+    peak = np.abs(exact).max(axis=1)
+    assert np.all(np.abs(np.abs(p[0]).max(axis=1) - peak) < 0.01 * peak)
+    np.testing.assert_allclose(p[0], exact, atol=1e-4 * peak.max())
+
+
 def _rotating_case(kind, backend, n_tau=512):
     omega = 2 * np.pi * 40.0
     radius = 0.6 * C / omega  # M = 0.6 on the arm
