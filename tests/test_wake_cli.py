@@ -55,18 +55,20 @@ def test_no_wake_crossing_gives_null_not_nan(capsys):
 
 
 @pytest.mark.parametrize(
-    "argv",
+    ("argv", "message"),
     [
-        ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--turns", "0"],
-        ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--dpsi-deg", "7"],
-        ["--mu", "0.15", "--alpha-tpp-deg", "0"],
-        ["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--plot", "no/such/dir/wake.png"],
+        (["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--turns", "0"], "turns: 0.0; expected 0.25..20"),
+        (["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--dpsi-deg", "7"], "dpsi: 7.0 deg; expected"),
+        (["--mu", "0.15", "--alpha-tpp-deg", "0"], "all three of --mu M --alpha-tpp-deg A --ct C"),
+        (["--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "--plot", "no/such/dir/wake.png"],
+         "--plot: directory 'no/such/dir' does not exist"),
     ],
 )
-def test_bad_input_is_one_line_error_with_exit_code_2(argv, capsys):
+def test_bad_input_is_one_line_error_with_exit_code_2(argv, message, capsys):
     assert main(["wake", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("tablegen wake: error:") and err.count("\n") == 1
+    assert message in err  # names the field, the value and the expectation
 
 
 def test_noise_sources_option_adds_the_bvi_source_by_default(capsys):

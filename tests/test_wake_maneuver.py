@@ -222,20 +222,24 @@ def test_cli_maneuver_json_csv_and_plot(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "argv",
+    ("argv", "message"),
     [
-        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--airspeed-kt", "60"],
-        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--flight-path-deg", "-3"],
-        ["--maneuver", str(MANEUVERS / "no-such-file.toml")],
-        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--interval-revs", "0.1"],
-        ["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--csv", "/no/such/dir/x.csv"],
-        ["--airspeed-kt", "60", "--csv", "x.csv"],
-        ["--airspeed-kt", "60", "--flapping", "first-order"],
+        (["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--airspeed-kt", "60"], "drop --airspeed-kt"),
+        (["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--flight-path-deg", "-3"],
+         "drop --flight-path-deg"),
+        (["--maneuver", str(MANEUVERS / "no-such-file.toml")], "no-such-file.toml' is not a file"),
+        (["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--interval-revs", "0.1"],
+         "interval_revs = 0.1; expected >= 1/n_blades"),
+        (["--maneuver", str(MANEUVERS / "cyclic-climb-4425.toml"), "--csv", "/no/such/dir/x.csv"],
+         "--csv: directory '/no/such/dir' does not exist"),
+        (["--airspeed-kt", "60", "--csv", "x.csv"], "--csv needs --maneuver"),
+        (["--airspeed-kt", "60", "--flapping", "first-order"], "--flapping needs --maneuver"),
     ],
 )
-def test_cli_maneuver_errors_are_one_line_with_exit_code_2(argv, capsys):
+def test_cli_maneuver_errors_are_one_line_with_exit_code_2(argv, message, capsys):
     from tablegen.cli import main
 
     assert main(["wake", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("tablegen wake: error:") and err.count("\n") == 1
+    assert message in err  # the error it is meant to provoke, not an earlier one
