@@ -48,3 +48,12 @@ def test_pure_rotor_functions_have_no_heavy_or_io_dependencies():
     allowed = ("numpy", "tablegen.errors", "tablegen.rotor", "__future__", "typing", "dataclasses", "math")
     bad = [(str(p.relative_to(REPO)), m) for p, m in imports("tablegen/rotor") if not m.startswith(allowed)]
     assert not bad
+
+
+def test_qsam_entry_point_answers_clearly_until_the_service_exists():
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", "import sys; from service.cli import main; sys.exit(main([]))"],
+                       capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 2 and "not part of this release" in p.stderr and "Traceback" not in p.stderr
