@@ -9,8 +9,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from importlib.metadata import PackageNotFoundError, version
 
-from tablegen import __version__
+
+def _version() -> str:
+    try:
+        return version("qsam")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "unknown"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Q-SAM cockpit acoustic advisory service (online daemon). Not built yet in this release: "
         "the offline rotor, acoustics and wake model is available as `tablegen` (see README.md).",
     )
-    parser.add_argument("--version", action="version", version=f"qsam {__version__}")
+    parser.add_argument("--version", action="version", version=f"qsam {_version()}")
     parser.parse_args(argv)
     print("qsam: the online advisory service is not part of this release yet; "
           "use `tablegen --help` for the rotor, noise and wake model", file=sys.stderr)
