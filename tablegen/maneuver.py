@@ -73,6 +73,8 @@ class Maneuver:
 
 
 def _num(where, value, lo, hi, unit):
+    if value is None:
+        raise ConfigError(f"{where}: missing; expected a number in {lo:g}..{hi:g} {unit}")
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise ConfigError(f"{where}: {value!r} is not a finite number")
     if not lo <= value <= hi:

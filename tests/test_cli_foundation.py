@@ -91,3 +91,11 @@ def test_help_lists_the_subcommands():
     assert p.returncode == 0 and "trim" in p.stdout and "simulate" in p.stdout
     p = run_cli("simulate", "--help")
     assert p.returncode == 0 and "second-order" in p.stdout and "--maneuver" in p.stdout
+
+
+def test_manoeuvre_file_with_a_missing_key_says_missing(tmp_path):
+    text = (REPO / "configs" / "maneuvers" / "trim-hold.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("duration_s = 10.0\n", ""))
+    p = run_cli("simulate", "--maneuver", str(bad), "--out", str(tmp_path / "x.csv"))
+    assert p.returncode == 2 and "duration_s: missing" in p.stderr

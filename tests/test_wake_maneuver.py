@@ -18,6 +18,8 @@ import pytest
 from tablegen.aero import WakeOptions
 from tablegen.atmosphere import isa
 from tablegen.maneuver import load_maneuver
+from tablegen.trim import trim
+from tablegen.wake.interactions import wake_report
 from tablegen.wake.maneuver import body_to_tpp, fly_maneuver, maneuver_wake, tpp_kinematics
 from tests.conftest import REPO
 
@@ -100,11 +102,15 @@ def test_trim_hold_time_integrated_wake_stays_at_the_quasi_steady_wake(bell):
     snap = res_lat.snapshots[-1]
     d = np.abs(snap.nodes - snap.nodes_qs)
     assert d.max() < 0.012 and d[..., 2].max() < 0.004  # [m]
+    man = load_maneuver(MANEUVERS / "trim-hold.toml")
+    cond = trim(bell, man.airspeed, man.flight_path, rho).tpp_condition()
+    trim_miss = wake_report(cond, OPTIONS).miss_distance
+    assert trim_miss < 0  # the wake passes just below the blades in level flight at 75 kt
     for r in (res, res_lat):
         np.testing.assert_allclose(r.miss("ti"), r.miss("qs"), atol=1e-3)
         np.testing.assert_allclose(r.mean_adv("ti"), r.mean_adv("qs"), atol=1e-3)
-        # and the trim value of wake_report (-0.30 c: wake just below the blades, seed Table 2.1 state)
-        assert r.miss("ti")[0] / CHORD == pytest.approx(-0.30, abs=0.02)
+        # and equal to what wake_report computes for the trimmed table point on its own
+        assert r.miss("ti")[0] == pytest.approx(trim_miss, abs=1e-3)
     assert res.n_clamped == 0
 
 

@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density
+from tablegen.errors import InputRangeError
 
 
 def register(sub) -> None:
@@ -30,7 +31,9 @@ def run(args) -> int:
     from tablegen.trim import trim
 
     out = Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.parent.is_dir():
+        raise InputRangeError(f"--out-dir: the parent folder of {str(out)!r} does not exist")
+    out.mkdir(exist_ok=True)
     aircraft, rho, _ = aircraft_and_density(args)
     print(f"[1/3] trim sweep of the {aircraft.name} (level flight and 6 deg descent/climb)")
     rows = []
@@ -61,7 +64,7 @@ def run(args) -> int:
             try:
                 plot_simulation(sim, man.name, out / "pullup.png")
                 print(f"   plot -> {out / 'pullup.png'}")
-            except Exception as exc:  # matplotlib missing: the demo still runs
+            except InputRangeError as exc:  # matplotlib missing: the demo still runs
                 print(f"   (no plot: {exc})")
     _noise_step(args, out)
     print(f"done: outputs in {out}/")
@@ -70,15 +73,11 @@ def run(args) -> int:
 
 def _noise_step(args, out: Path) -> None:
     """Seed §4.2: BVI noise toward the centre microphone (az 180, el -30, 300 m) over a 60 kt descent sweep."""
-    try:
-        from tablegen.acoustics.condition import condition_noise, rotor_from_condition
-        from tablegen.acoustics.observers import hub_observers
-        from tablegen.aero import WakeOptions, bvi_acoustic_loads
-        from tablegen.wake.interactions import wake_report
-    except ImportError:
-        print("[3/3] acoustics or wake model not available in this build; skipped")
-        return
+    from tablegen.acoustics.condition import condition_noise, rotor_from_condition
+    from tablegen.acoustics.observers import hub_observers
+    from tablegen.aero import WakeOptions, bvi_acoustic_loads
     from tablegen.trim import trim
+    from tablegen.wake.interactions import wake_report
 
     aircraft, rho, atm = aircraft_and_density(args)
     c_sound = float(atm.speed_of_sound)
