@@ -213,3 +213,36 @@ def normal_load_factor(sim: Simulation, aircraft, rho):
         _, fz, _ = body_loads(aircraft.airframe, rho, u, w, 0.0, st.thrust_hp, st.hforce_hp)
         out[i] = -(fz - aircraft.airframe.mass * G0) / (aircraft.airframe.mass * G0)
     return out
+
+
+def fly_maneuver(aircraft, maneuver, rho, flapping="second-order", dt=0.005):
+    """Trim at a manoeuvre file's entry condition and fly its control offsets (``tablegen simulate``).
+
+    Parameters
+    ----------
+    aircraft : tablegen.aircraft.Aircraft
+        Before the manoeuvre's changes (they are applied here).
+    maneuver : tablegen.maneuver.Maneuver
+    rho : float
+        Air density [kg/m^3].
+    flapping : {"second-order", "first-order", "quasi-steady"}
+    dt : float
+        Simulation step [s].
+
+    Returns
+    -------
+    aircraft, trim_result, simulation
+    """
+    from tablegen.trim import trim
+
+    aircraft = maneuver.apply(aircraft)
+    tr = trim(aircraft, maneuver.airspeed, maneuver.flight_path, rho)
+    off = {k: maneuver.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
+    controls = Controls(
+        theta0=lambda t: tr.theta0 + off["collective"](t),
+        B1=lambda t: tr.B1 + off["long_cyclic"](t),
+        A1=lambda t: tr.A1 + off["lat_cyclic"](t),
+    )
+    sim = simulate(aircraft, rho, initial_state(tr, maneuver.altitude), controls, maneuver.duration,
+                   flapping=flapping, dt=dt)
+    return aircraft, tr, sim

@@ -1,12 +1,13 @@
 """Longitudinal dynamics (seed §3.2.2.3, §4.4.1, §5.3)."""
 
+import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tablegen.dynamics import FLAPPING_MODELS, Controls, initial_state, simulate
+from tablegen.dynamics import FLAPPING_MODELS, Controls, fly_maneuver, initial_state, simulate
 from tablegen.errors import InputRangeError
 from tablegen.maneuver import load_maneuver
 from tablegen.trim import KT, trim
@@ -16,12 +17,9 @@ MANEUVERS = Path(__file__).resolve().parents[1] / "configs" / "maneuvers"
 
 def fly(aircraft, name, flapping="second-order", duration=None, dt=0.005):
     m = load_maneuver(MANEUVERS / f"{name}.toml")
-    a = m.apply(aircraft)
-    tr = trim(a, m.airspeed, m.flight_path, 1.225)
-    off = {k: m.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
-    c = Controls(theta0=lambda t: tr.theta0 + off["collective"](t), B1=lambda t: tr.B1 + off["long_cyclic"](t),
-                 A1=lambda t: off["lat_cyclic"](t))
-    return simulate(a, 1.225, initial_state(tr, m.altitude), c, duration or m.duration, flapping=flapping, dt=dt)
+    if duration is not None:
+        m = dataclasses.replace(m, duration=duration)
+    return fly_maneuver(aircraft, m, 1.225, flapping=flapping, dt=dt)[2]
 
 
 @pytest.mark.parametrize("flapping", FLAPPING_MODELS)

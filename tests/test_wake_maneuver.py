@@ -17,10 +17,11 @@ import pytest
 
 from tablegen.aero import WakeOptions
 from tablegen.atmosphere import isa
+from tablegen.dynamics import fly_maneuver
 from tablegen.maneuver import load_maneuver
 from tablegen.trim import trim
 from tablegen.wake.interactions import wake_report
-from tablegen.wake.maneuver import body_to_tpp, fly_maneuver, maneuver_wake, tpp_kinematics
+from tablegen.wake.maneuver import body_to_tpp, maneuver_wake, tpp_kinematics
 from tests.conftest import REPO
 
 MANEUVERS = REPO / "configs" / "maneuvers"  # absolute: the tests run from any working directory

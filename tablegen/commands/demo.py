@@ -25,8 +25,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from tablegen.aircraft import CONFIG_DIR
     from tablegen.commands.simulate import plot_simulation, write_csv
-    from tablegen.dynamics import FLAPPING_MODELS, Controls, initial_state, simulate
+    from tablegen.dynamics import FLAPPING_MODELS, fly_maneuver
     from tablegen.maneuver import load_maneuver
     from tablegen.trim import trim
 
@@ -47,15 +48,10 @@ def run(args) -> int:
     for r in rows:
         print(f"   {r['airspeed_kt']:6.0f}  {r['flight_path_deg']:+10.1f}  {r['mu']:6.3f}  {r['alpha_tpp_deg']:+14.2f}"
               f"  {r['collective_deg']:16.2f}  {r['pitch_deg']:+11.2f}")
-    man_path = Path(__file__).resolve().parents[2] / "configs" / "maneuvers" / "cyclic-climb-4425.toml"
-    man = load_maneuver(man_path)
-    a = man.apply(aircraft)
-    tr = trim(a, man.airspeed, man.flight_path, rho)
+    man = load_maneuver(CONFIG_DIR / "maneuvers" / "cyclic-climb-4425.toml")
     print(f"[2/3] {man.name}: {man.description}")
     for model in FLAPPING_MODELS:
-        c = Controls(theta0=lambda t: tr.theta0 + man.offset("collective")(t),
-                     B1=lambda t: tr.B1 + man.offset("long_cyclic")(t))
-        sim = simulate(a, rho, initial_state(tr, man.altitude), c, man.duration, flapping=model)
+        _, _, sim = fly_maneuver(aircraft, man, rho, flapping=model)
         write_csv(sim, out / f"pullup_{model}.csv")
         q = sim.column("q")
         print(f"   {model:13s}: peak pitch rate {math.degrees(q.max()):5.2f} deg/s, alpha_TPP up to "

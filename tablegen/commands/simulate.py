@@ -39,29 +39,18 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from tablegen.dynamics import Controls, initial_state, simulate
+    from tablegen.atmosphere import isa
+    from tablegen.dynamics import fly_maneuver
     from tablegen.maneuver import load_maneuver
-    from tablegen.trim import trim
 
     aircraft, _, _ = aircraft_and_density(args)
     man = load_maneuver(args.maneuver)
-    aircraft = man.apply(aircraft)
-    from tablegen.atmosphere import isa
-
-    rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
-    tr = trim(aircraft, man.airspeed, man.flight_path, rho)
-    off = {k: man.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
-    controls = Controls(
-        theta0=lambda t: tr.theta0 + off["collective"](t),
-        B1=lambda t: tr.B1 + off["long_cyclic"](t),
-        A1=lambda t: tr.A1 + off["lat_cyclic"](t),
-    )
     out = Path(args.out)
     if not out.parent.exists():
         raise InputRangeError(f"--out: directory {str(out.parent)!r} does not exist")
     check_output_dir("--plot", args.plot)
-    sim = simulate(aircraft, rho, initial_state(tr, man.altitude), controls, man.duration,
-                   flapping=args.flapping, dt=args.dt)
+    rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
+    aircraft, tr, sim = fly_maneuver(aircraft, man, rho, flapping=args.flapping, dt=args.dt)
     write_csv(sim, out)
     q = np.degrees(sim.column("q"))
     print(f"{man.name}: {len(sim.t)} samples over {man.duration:g} s ({args.flapping} flapping) -> {out}")

@@ -138,8 +138,9 @@ def run_maneuver(args, options) -> int:
 
     from tablegen.atmosphere import isa
     from tablegen.commands._common import aircraft_and_density
+    from tablegen.dynamics import fly_maneuver
     from tablegen.maneuver import load_maneuver
-    from tablegen.wake.maneuver import fly_maneuver, maneuver_wake
+    from tablegen.wake.maneuver import maneuver_wake
 
     given = [name for name, v in (("--airspeed-kt", args.airspeed_kt), ("--mu", args.mu),
                                   ("--alpha-tpp-deg", args.alpha_tpp_deg), ("--ct", args.ct)) if v is not None]

@@ -428,37 +428,3 @@ def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapsh
         qs=[_report(_concat(p), dpsi, radius, a0) for p in qs_parts],
         snapshots=snaps, n_clamped=n_clamped, n_steps=n_steps, dpsi=dpsi, turns=turns,
         interval_revs=m_int / steps_per_rev, lateral=lateral, scheme=scheme)
-
-
-def fly_maneuver(aircraft, maneuver, rho, flapping="second-order", dt=0.005):
-    """Trim at the manoeuvre's entry condition and simulate it (as ``tablegen simulate`` does).
-
-    Parameters
-    ----------
-    aircraft : tablegen.aircraft.Aircraft
-        Before the manoeuvre's changes (they are applied here).
-    maneuver : tablegen.maneuver.Maneuver
-    rho : float
-        Air density [kg/m^3].
-    flapping : {"second-order", "first-order", "quasi-steady"}
-    dt : float
-        Simulation step [s].
-
-    Returns
-    -------
-    aircraft, trim_result, simulation
-    """
-    from tablegen.dynamics import Controls, initial_state, simulate
-    from tablegen.trim import trim
-
-    aircraft = maneuver.apply(aircraft)
-    tr = trim(aircraft, maneuver.airspeed, maneuver.flight_path, rho)
-    off = {k: maneuver.offset(k) for k in ("collective", "long_cyclic", "lat_cyclic")}
-    controls = Controls(
-        theta0=lambda t: tr.theta0 + off["collective"](t),
-        B1=lambda t: tr.B1 + off["long_cyclic"](t),
-        A1=lambda t: tr.A1 + off["lat_cyclic"](t),
-    )
-    sim = simulate(aircraft, rho, initial_state(tr, maneuver.altitude), controls, maneuver.duration,
-                   flapping=flapping, dt=dt)
-    return aircraft, tr, sim
