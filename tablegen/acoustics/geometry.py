@@ -554,7 +554,7 @@ def load_frame(rotor: Rotor, n_tau: int, blades=None):
     Returns e_n (normal, "lift", up out of the flapped rotor plane), e_d (in the plane, opposing the
     rotation: "drag") and e_r (radial, outward along the flapped blade), each of shape
     (n_blades, n_tau, 3), in rotor-frame axes. Pitch does not rotate these axes: strip loads are given
-    in the frame of the flapped blade (notes/CONTRACT.md: lift normal to the blade and up out of the
+    in the frame of the flapped blade (docs/acoustics.md: lift normal to the blade and up out of the
     TPP, drag in the plane opposing the rotation).
     """
     blades = list(range(rotor.n_blades)) if blades is None else list(blades)
