@@ -16,6 +16,8 @@ import time
 
 import numpy as np
 
+from tablegen.units import KT
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -32,7 +34,7 @@ def main() -> None:
 
     ac = load_aircraft()
     rr = ac.rotor.radius
-    cond = trim(ac, args.airspeed_kt * 0.514444, 0.0, 1.225).tpp_condition()
+    cond = trim(ac, args.airspeed_kt * KT, 0.0, 1.225).tpp_condition()
     n_tau = DEFAULTS["n_tau"] if args.samples is None else args.samples
     az, el = sphere_grid()
     azg, elg = np.meshgrid(az, el, indexing="ij")

@@ -22,13 +22,14 @@ import sys
 
 import numpy as np
 
+from tablegen.units import KT
+
 #: Seed Table 4.2 target microphone positions relative to the TPP: (name, azimuth deg, elevation deg, m).
 MICROPHONES = (
     ("advancing", 140.0, -30.0, 280.0),
     ("center", 180.0, -30.0, 300.0),
     ("retreating", 230.0, -35.0, 235.0),
 )
-KT = 0.514444
 #: Source/observer samples per revolution. 512 resolves the BVI pulses: with the acoustics' table default
 #: of 256 the advancing-side BVISPL at 60 kt / 4.5 deg comes out 2.5 dB high (converged at 512: 720 changes
 #: it by < 0.05 dB).

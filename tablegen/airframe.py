@@ -8,21 +8,12 @@ from __future__ import annotations
 import numpy as np
 
 from tablegen.atmosphere import G0
+from tablegen.rotor.loads import rotor_force_body
 
 
 def fuselage_drag(rho, airspeed, flat_plate_area):
     """Fuselage drag D = 1/2 rho V^2 f [N], seed eq. (3.11); acts along the free stream, through the CG."""
     return 0.5 * rho * np.asarray(airspeed) ** 2 * flat_plate_area
-
-
-def rotor_force_body(thrust_hp, hforce_hp, shaft_tilt):
-    """Rotor force at the hub in body axes (Fx forward, Fz down) [N], from T^{S/B} (eq. A.6).
-
-    ``Fx = T_HP sin(theta_S) + H_HP cos(theta_S)``, ``Fz = T_HP cos(theta_S) - H_HP sin(theta_S)``, the
-    rotor terms of eqs. (3.8)-(3.9).
-    """
-    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
-    return thrust_hp * ss + hforce_hp * cs, thrust_hp * cs - hforce_hp * ss
 
 
 def body_loads(airframe, rho, u, w, theta_b, thrust_hp, hforce_hp):

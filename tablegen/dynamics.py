@@ -27,10 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from tablegen.airframe import body_loads
-from tablegen.atmosphere import G0
 from tablegen.errors import ConvergenceError, InputRangeError
 from tablegen.rotor.flapping import flapping_first_order, flapping_second_order
-from tablegen.rotor.hub import rotor_state
+from tablegen.rotor.hub import hub_plane_velocity, rotor_state
 
 FLAPPING_MODELS = ("second-order", "first-order", "quasi-steady")
 STATE_NAMES = ("u", "w", "q", "theta_b", "a1", "b1", "a1dot", "b1dot", "x", "h")
@@ -59,8 +58,7 @@ def derivatives(aircraft, rho, t, y, controls: Controls, flapping: str, cache: d
     theta0, A1, B1 = controls.at(t)
     gamma = r.lock_number(rho)
     guess = None if cache is None else cache.get("lam")
-    cs, ss = math.cos(af.shaft_tilt), math.sin(af.shaft_tilt)
-    mu_x = (u * cs - w * ss) / r.tip_speed  # 3.14
+    mu_x = hub_plane_velocity(u, w, af.shaft_tilt)[0] / r.tip_speed  # 3.14
 
     if flapping == "second-order":
         flap = (a1, b1, a1d, b1d)
@@ -200,19 +198,6 @@ def simulate(aircraft, rho, y0, controls: Controls, duration, *, flapping="secon
         y[:, 6] = np.gradient(y[:, 4], t)
         y[:, 7] = np.gradient(y[:, 5], t)
     return Simulation(t, y, flapping=flapping, **rec)
-
-
-def normal_load_factor(sim: Simulation, aircraft, rho):
-    """Normal load factor n_z = -Z_aero / W along body z (1 in level flight) from the recorded states."""
-    out = np.empty(len(sim.t))
-    for i in range(len(sim.t)):
-        u, w, q = sim.y[i, :3]
-        st = rotor_state(aircraft.rotor, rho, u, w, q, sim.theta0[i], sim.A1[i], sim.B1[i],
-                         aircraft.airframe.shaft_tilt,
-                         flapping=None if sim.flapping == "quasi-steady" else tuple(sim.y[i, 4:8]))
-        _, fz, _ = body_loads(aircraft.airframe, rho, u, w, 0.0, st.thrust_hp, st.hforce_hp)
-        out[i] = -(fz - aircraft.airframe.mass * G0) / (aircraft.airframe.mass * G0)
-    return out
 
 
 def fly_maneuver(aircraft, maneuver, rho, flapping="second-order", dt=0.005):

@@ -35,8 +35,8 @@ import numpy as np
 
 from tablegen.aircraft import _AIRFRAME_SPEC, _ROTOR_SPEC, Aircraft, _param
 from tablegen.errors import ConfigError
+from tablegen.units import KT
 
-KT = 0.514444
 _CONTROLS = ("collective", "long_cyclic", "lat_cyclic")
 
 

@@ -26,8 +26,8 @@ from tablegen.errors import ConvergenceError, InputRangeError, TrimError
 from tablegen.rotor.hub import rotor_state
 from tablegen.rotor.loads import load_scale, rotor_torque
 from tablegen.rotor.tpp import tpp_condition
+from tablegen.units import KT
 
-KT = 0.514444
 #: Residual tolerance of the trim equations, relative to the weight (forces) and to W R (moment).
 TRIM_TOL = 1e-10
 

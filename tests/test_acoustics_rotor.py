@@ -21,6 +21,7 @@ from tablegen.acoustics import (
 from tablegen.acoustics.fwh import HAVE_NUMBA
 from tablegen.acoustics.geometry import chordwise_points, surface_panels
 from tablegen.acoustics.observers import GroundPlane
+from tablegen.units import KT
 
 R = 5.08
 COARSE = {"n_tau": 128, "n_chord": 6}
@@ -183,7 +184,7 @@ def test_halving_dt_and_doubling_panels_changes_oaspl_less_than_0p2_db(bell):
     from tablegen.acoustics.condition import DEFAULTS, condition_noise
     from tablegen.trim import trim
 
-    cond = trim(bell, 100 * 0.514444, 0.0, 1.225).tpp_condition()
+    cond = trim(bell, 100 * KT, 0.0, 1.225).tpp_condition()
     az, el = np.radians([180.0, 180.0, 150.0, 90.0, 270.0]), np.radians([0.0, -30.0, 0.0, 0.0, 20.0])
 
     def run(scale):

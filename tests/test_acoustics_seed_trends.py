@@ -13,8 +13,8 @@ import pytest
 from tablegen.acoustics import hub_observers
 from tablegen.acoustics.condition import condition_noise
 from tablegen.trim import trim
+from tablegen.units import KT
 
-KT = 0.514444
 ELEVATIONS = np.array([30.0, 15.0, 0.0, -15.0, -30.0, -45.0, -60.0])
 
 

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
+from tablegen.units import KT
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "descent_sweep.py"
-KT = 0.514444
 
 
 def _sweep_module():

@@ -10,8 +10,7 @@ import numpy as np
 from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
 from tablegen.atmosphere import isa
 from tablegen.errors import InputRangeError
-
-KT = 0.514444
+from tablegen.units import KT
 
 
 def add_aircraft_args(p: argparse.ArgumentParser) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 from tablegen.errors import ConvergenceError
 from tablegen.rotor.flapping import flapping_quasi_steady
 from tablegen.rotor.inflow import glauert_inflow
-from tablegen.rotor.loads import load_scale, rotor_hforce_hp, rotor_thrust_hp
+from tablegen.rotor.loads import load_scale, rotor_force_body, rotor_hforce_hp, rotor_thrust_hp
 
 HUB_TOL = 1e-12
 
@@ -45,6 +45,16 @@ class RotorState(NamedTuple):
     hforce_hp: np.ndarray
     ct: np.ndarray
     airspeed: np.ndarray
+
+
+def hub_plane_velocity(u, w, shaft_tilt):
+    """Velocity components in the hub plane and along the shaft, eqs. (C.19) and (C.21) [m/s].
+
+    ``V_xs = u cos(theta_S) - w sin(theta_S)`` (in the hub plane, forward) and
+    ``V_zs = u sin(theta_S) + w cos(theta_S)`` (along k_S, down); mu_x = V_xs / (Omega R) is eq. (3.14).
+    """
+    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
+    return u * cs - w * ss, u * ss + w * cs
 
 
 def rotor_state(
@@ -92,9 +102,7 @@ def rotor_state(
     """
     u = np.asarray(u, dtype=float)
     w = np.asarray(w, dtype=float)
-    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
-    vxs = u * cs - w * ss  # C.19
-    vzs = u * ss + w * cs  # C.21
+    vxs, vzs = hub_plane_velocity(u, w, shaft_tilt)
     vt = rotor.tip_speed
     mu_x = vxs / vt  # 3.14
     alpha_s = np.arctan2(vzs, np.maximum(vxs, 1e-9 * vt))
@@ -171,7 +179,7 @@ def controls_for_rotor_force(
     The online mapping of design.md §4: from telemetry the rotor force is known (measured specific force
     times mass, minus weight and fuselage drag, eq. 3.11), but the swashplate usually is not. This solves
     ``F_x(theta0, B1) = force_x`` and ``F_z(theta0, B1) = force_z`` for the rotor force at the hub in body
-    axes (eqs. 3.8-3.9 rotor terms, via :func:`tablegen.airframe.rotor_force_body`), with the quasi-steady
+    axes (eqs. 3.8-3.9 rotor terms, via :func:`tablegen.rotor.loads.rotor_force_body`), with the quasi-steady
     rotor of eqs. (3.12)-(3.13), (3.40)-(3.41) and (D.14) at the current pitch rate q. Vectorized Newton
     iteration on the 2x2 system with a finite-difference Jacobian.
 
@@ -198,7 +206,6 @@ def controls_for_rotor_force(
     state : RotorState
         The rotor state at the solution (a1, b1, alpha_TPP, mu, C_T, inflow).
     """
-    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
     fx_t = np.asarray(force_x, dtype=float)
     fz_t = np.asarray(force_z, dtype=float)
     shape = np.broadcast_shapes(np.shape(u), np.shape(w), np.shape(q), fx_t.shape, fz_t.shape)
@@ -214,8 +221,7 @@ def controls_for_rotor_force(
 
     def force(th_, b1_, lam_):
         st = rotor_state(rotor, rho, u, w, q, th_, A1, b1_, shaft_tilt, lambda_guess=lam_)
-        fx = st.thrust_hp * ss + st.hforce_hp * cs
-        fz = st.thrust_hp * cs - st.hforce_hp * ss
+        fx, fz = rotor_force_body(st.thrust_hp, st.hforce_hp, shaft_tilt)
         return fx, fz, st
 
     for _ in range(max_iter):

@@ -94,6 +94,16 @@ def rotor_torque(scale, radius, mu, lam, theta0, A1, B1, twist, a0, a1, b1, a1do
     return scale * radius * (theta0 * A + twist * B - A1 * C - B1 * D + E)
 
 
+def rotor_force_body(thrust_hp, hforce_hp, shaft_tilt):
+    """Rotor force at the hub in body axes (Fx forward, Fz down) [N], from T^{S/B} (eq. A.6).
+
+    ``Fx = T_HP sin(theta_S) + H_HP cos(theta_S)``, ``Fz = T_HP cos(theta_S) - H_HP sin(theta_S)``, the
+    rotor terms of eqs. (3.8)-(3.9).
+    """
+    cs, ss = np.cos(shaft_tilt), np.sin(shaft_tilt)
+    return thrust_hp * ss + hforce_hp * cs, thrust_hp * cs - hforce_hp * ss
+
+
 class SectionLoads(NamedTuple):
     """Strip loads of one blade section (arrays broadcast over azimuth and span).
 
