@@ -91,10 +91,9 @@ def descent_sweep(aircraft, airspeed, descents, options=None, rho=1.225, inflow=
 
 def plot_sweep(descents_deg, result, path, airspeed_kt):
     """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10)."""
-    import matplotlib
+    from tablegen.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.6), sharey=True)
     for j, (name, az, el, r) in enumerate(MICROPHONES):

@@ -85,6 +85,23 @@ def test_stationary_dipole_near_and_far_field():
         np.testing.assert_allclose(p[0], exact, atol=1e-6 * np.abs(exact).max())
 
 
+def _rectilinear(mach, observers, n=4000, n_t=900, dt=1e-3, t0=0.3):
+    """A point source moving along x at Mach ``mach`` (source times -2..2 s) and the exact-solution grid:
+    returns (tau, y, v, obs, t_start, dt, n_t, x - V t, S) with S = sqrt((x - V t)^2 + (1 - M^2) rho^2)."""
+    vel = mach * C
+    tau = np.linspace(-2.0, 2.0, n)
+    y = np.zeros((1, n, 3))
+    y[0, :, 0] = vel * tau
+    v = np.zeros_like(y)
+    v[0, :, 0] = vel
+    obs = fixed_observers(observers)
+    t_start = np.full(len(observers), t0)
+    t = t_start[:, None] + dt * np.arange(n_t)
+    x = obs.position[:, 0:1] - vel * t
+    rho2 = obs.position[:, 1:2] ** 2 + obs.position[:, 2:3] ** 2
+    return tau, y, v, obs, t_start, dt, n_t, x, np.sqrt(x**2 + (1 - mach**2) * rho2)
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_monopole_in_rectilinear_motion_matches_closed_form(backend):
     """Constant-strength monopole moving at M = 0.5: p = Q V (x − V t) / (4π S³), S² = (x − Vt)² + (1−M²)ρ².
@@ -93,25 +110,12 @@ def test_monopole_in_rectilinear_motion_matches_closed_form(backend):
     *Sound and Sources of Sound*, §9.3), so p = ∂/∂t [Q / (4π S)]. Peak error < 1 % (acceptance).
     """
     mach = 0.5
-    vel = mach * C
     q0 = 0.05
-    n = 4000
-    tau = np.linspace(-2.0, 2.0, n)
-    y = np.zeros((1, n, 3))
-    y[0, :, 0] = vel * tau
-    v = np.zeros_like(y)
-    v[0, :, 0] = vel
-    obs = fixed_observers([[0.0, 0.0, -60.0], [20.0, 30.0, -40.0]])
-    t0 = np.array([0.3, 0.3])
-    dt = 1e-3
-    n_t = 900
+    tau, y, v, obs, t0, dt, n_t, x, s = _rectilinear(mach, [[0.0, 0.0, -60.0], [20.0, 30.0, -40.0]])
+    n = len(tau)
     p, _ = radiate(tau, y, v, 0 * v, obs, C, q=np.full((1, n), q0), q_dot=np.zeros((1, n)), t_start=t0,
                    dt=dt, n_t=n_t, backend=backend)  # fmt: skip
-    t = t0[:, None] + dt * np.arange(n_t)
-    x = obs.position[:, 0:1] - vel * t
-    rho2 = obs.position[:, 1:2] ** 2 + obs.position[:, 2:3] ** 2
-    s = np.sqrt(x**2 + (1 - mach**2) * rho2)
-    exact = q0 * vel * x / (4 * np.pi * s**3)
+    exact = q0 * mach * C * x / (4 * np.pi * s**3)
     peak = np.abs(exact).max(axis=1)
     assert np.all(np.abs(np.abs(p[0]).max(axis=1) - peak) < 0.01 * peak)
     np.testing.assert_allclose(p[0], exact, atol=1e-4 * peak.max())
@@ -125,26 +129,13 @@ def test_dipole_in_rectilinear_motion_matches_closed_form(backend):
     Peak error < 1 % (acceptance); observers above and below the path check the sign.
     """
     mach = 0.5
-    vel = mach * C
     f0 = 3.0
-    n = 4000
-    tau = np.linspace(-2.0, 2.0, n)
-    y = np.zeros((1, n, 3))
-    y[0, :, 0] = vel * tau
-    v = np.zeros_like(y)
-    v[0, :, 0] = vel
-    f = np.zeros((1, n, 3))
+    tau, y, v, obs, t0, dt, n_t, _, s = _rectilinear(
+        mach, [[0.0, 0.0, -60.0], [20.0, 30.0, -40.0], [-10.0, 5.0, 25.0]])
+    f = np.zeros((1, len(tau), 3))
     f[0, :, 2] = f0
-    obs = fixed_observers([[0.0, 0.0, -60.0], [20.0, 30.0, -40.0], [-10.0, 5.0, 25.0]])
-    t0 = np.full(3, 0.3)
-    dt = 1e-3
-    n_t = 900
     p, _ = radiate(tau, y, v, 0 * v, obs, C, force=f, force_dot=np.zeros_like(f), t_start=t0, dt=dt, n_t=n_t,
                    backend=backend)  # fmt: skip
-    t = t0[:, None] + dt * np.arange(n_t)
-    x = obs.position[:, 0:1] - vel * t
-    rho2 = obs.position[:, 1:2] ** 2 + obs.position[:, 2:3] ** 2
-    s = np.sqrt(x**2 + (1 - mach**2) * rho2)
     exact = f0 * (1 - mach**2) * obs.position[:, 2:3] / (4 * np.pi * s**3)
     peak = np.abs(exact).max(axis=1)
     assert np.all(np.abs(np.abs(p[0]).max(axis=1) - peak) < 0.01 * peak)

@@ -99,3 +99,23 @@ def test_manoeuvre_file_with_a_missing_key_says_missing(tmp_path):
     bad.write_text(text.replace("duration_s = 10.0\n", ""))
     p = run_cli("simulate", "--maneuver", str(bad), "--out", str(tmp_path / "x.csv"))
     assert p.returncode == 2 and "duration_s: missing" in p.stderr
+
+
+def test_plot_without_matplotlib_is_refused_before_any_work(tmp_path):
+    """With matplotlib absent (blocked in the subprocess), every --plot gives one clear line and exit code 2."""
+    import subprocess
+    import sys
+
+    block = ("import sys; sys.modules['matplotlib'] = None; from tablegen.cli import main; "
+             "sys.exit(main(sys.argv[1:]))")
+    png = str(tmp_path / "x.png")
+    for args in (["trim", "--airspeed-kt", "75", "--plot", png],
+                 ["wake", "--airspeed-kt", "60", "--plot", png],
+                 ["noise", "--airspeed-kt", "60", "--observer", "180,-30", "--plot", png],
+                 ["simulate", "--maneuver", "configs/maneuvers/trim-hold.toml", "--out", str(tmp_path / "x.csv"),
+                  "--plot", png]):
+        p = subprocess.run([sys.executable, "-c", block, *args], capture_output=True, text=True, cwd=REPO,
+                           timeout=120)
+        assert p.returncode == 2, (args, p.stderr)
+        assert "--plot needs matplotlib" in p.stderr and "Traceback" not in p.stderr
+        assert not (tmp_path / "x.csv").exists()  # refused before the simulation wrote anything

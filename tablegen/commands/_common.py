@@ -66,6 +66,15 @@ def check_output_dir(name: str, path) -> None:
         raise InputRangeError(f"{name}: directory {str(Path(path).parent)!r} does not exist")
 
 
+def check_plot_target(path) -> None:
+    """Refuse ``--plot FILE.png`` before any work: its directory must exist and matplotlib be installed."""
+    if path is not None:
+        from tablegen.plotting import pyplot
+
+        check_output_dir("--plot", path)
+        pyplot()
+
+
 def parse_values(text: str, name: str) -> np.ndarray:
     """``"75"``, ``"40,60,80"`` or a range ``"40:110:10"`` (start:stop:step, stop included)."""
     try:

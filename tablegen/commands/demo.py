@@ -35,7 +35,7 @@ def run(args) -> int:
     if not out.parent.is_dir():
         raise InputRangeError(f"--out-dir: the parent folder of {str(out)!r} does not exist")
     out.mkdir(exist_ok=True)
-    aircraft, rho, _ = aircraft_and_density(args)
+    aircraft, rho, atm = aircraft_and_density(args)
     print(f"[1/3] trim sweep of the {aircraft.name} (level flight and 6 deg descent/climb)")
     rows = []
     for g in (-6.0, 0.0, 6.0):
@@ -62,12 +62,12 @@ def run(args) -> int:
                 print(f"   plot -> {out / 'pullup.png'}")
             except InputRangeError as exc:  # matplotlib missing: the demo still runs
                 print(f"   (no plot: {exc})")
-    _noise_step(args, out)
+    _noise_step(args, out, aircraft, rho, float(atm.speed_of_sound))
     print(f"done: outputs in {out}/")
     return 0
 
 
-def _noise_step(args, out: Path) -> None:
+def _noise_step(args, out: Path, aircraft, rho: float, c_sound: float) -> None:
     """Seed §4.2: BVI noise toward the centre microphone (az 180, el -30, 300 m) over a 60 kt descent sweep."""
     from tablegen.acoustics.condition import condition_noise, rotor_from_condition
     from tablegen.acoustics.observers import hub_observers
@@ -75,8 +75,6 @@ def _noise_step(args, out: Path) -> None:
     from tablegen.trim import trim
     from tablegen.wake.interactions import wake_report
 
-    aircraft, rho, atm = aircraft_and_density(args)
-    c_sound = float(atm.speed_of_sound)
     print("[3/3] FW-H noise at 60 kt toward the seed's centre microphone (az 180 deg, el -30 deg, 300 m),"
           " thickness + loading + BVI")
     print("   descent [deg]  alpha_TPP [deg]  miss distance [chords]  OASPL [dB]  LF [dB]  BVISPL [dB]")

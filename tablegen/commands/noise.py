@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from tablegen.commands._common import add_aircraft_args, add_condition_args, condition_from_args
+from tablegen.commands._common import add_aircraft_args, add_condition_args, check_plot_target, condition_from_args
 from tablegen.errors import InputRangeError
 
 METRICS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
@@ -90,6 +90,7 @@ def run(args) -> int:
     from tablegen.acoustics.condition import DEFAULTS, condition_noise
     from tablegen.acoustics.observers import hub_observers
 
+    check_plot_target(args.plot)
     aircraft, cond, trim_result, atm = condition_from_args(args)
     rr = aircraft.rotor.radius
     parsed = [parse_observer(o, rr) for o in args.observer]
@@ -164,15 +165,9 @@ def run(args) -> int:
 
 def plot_pressure(result, path: str, title: str = "") -> None:
     """Acoustic pressure over one revolution per source and observer (like seed Fig. 5.2)."""
-    try:
-        import matplotlib
+    from tablegen.plotting import pyplot
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise InputRangeError(
-            "--plot: matplotlib is not installed; install the 'plot' extra (pip install qsam[plot])"
-        ) from None
+    plt = pyplot()
     obs = result.observers
     n = len(obs)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), sharex=True, squeeze=False)

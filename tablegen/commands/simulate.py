@@ -8,8 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_output_dir
-from tablegen.errors import InputRangeError
+from tablegen.commands._common import (
+    KT,
+    add_aircraft_args,
+    aircraft_and_density,
+    check_output_dir,
+    check_plot_target,
+)
+from tablegen.plotting import pyplot
 
 CSV_COLUMNS = [
     "t_s", "u_mps", "w_mps", "q_degps", "theta_b_deg", "x_m", "h_m", "a1_deg", "b1_deg", "a1dot_degps",
@@ -46,9 +52,8 @@ def run(args) -> int:
     aircraft, _, _ = aircraft_and_density(args)
     man = load_maneuver(args.maneuver)
     out = Path(args.out)
-    if not out.parent.exists():
-        raise InputRangeError(f"--out: directory {str(out.parent)!r} does not exist")
-    check_output_dir("--plot", args.plot)
+    check_output_dir("--out", out)
+    check_plot_target(args.plot)
     rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
     aircraft, tr, sim = fly_maneuver(aircraft, man, rho, flapping=args.flapping, dt=args.dt)
     write_csv(sim, out)
@@ -79,13 +84,7 @@ def write_csv(sim, path) -> None:
 
 
 def plot_simulation(sim, title, path) -> None:
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise InputRangeError("--plot needs matplotlib: pip install 'qsam[plot]'") from None
+    plt = pyplot()
     t = sim.t
     panels = [
         ("pitch rate q [deg/s]", np.degrees(sim.column("q"))),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_output_dir, parse_values
+from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_plot_target, parse_values
 
 COLUMNS = [
     ("airspeed_kt", "V [kt]", "{:7.1f}"),
@@ -45,7 +45,7 @@ def run(args) -> int:
     aircraft, rho, _ = aircraft_and_density(args)
     speeds = parse_values(args.airspeed_kt, "--airspeed-kt")
     paths = parse_values(args.flight_path_deg, "--flight-path-deg")
-    check_output_dir("--plot", args.plot)
+    check_plot_target(args.plot)
     records = []
     for g in paths:
         prev = None
@@ -70,15 +70,9 @@ def run(args) -> int:
 
 def plot_trim(records, name, path) -> None:
     """Trim sweep plot: controls, flapping, attitude and alpha_TPP vs mu, one line per flight-path angle."""
-    from tablegen.errors import InputRangeError
+    from tablegen.plotting import pyplot
 
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise InputRangeError("--plot needs matplotlib: pip install 'qsam[plot]'") from None
+    plt = pyplot()
     panels = [("collective_deg", "collective theta0 [deg]"), ("long_cyclic_deg", "long. cyclic B1 [deg]"),
               ("a1_deg", "flapping a1 [deg]"), ("b1_deg", "flapping b1 [deg]"),
               ("pitch_deg", "pitch attitude [deg]"), ("alpha_tpp_deg", "alpha_TPP [deg]")]

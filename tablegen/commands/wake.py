@@ -9,7 +9,7 @@ from tablegen.commands._common import (
     KT,
     add_aircraft_args,
     add_condition_args,
-    check_output_dir,
+    check_plot_target,
     condition_from_args,
 )
 from tablegen.errors import InputRangeError
@@ -63,7 +63,7 @@ def run(args) -> int:
     for name, value in (("--flapping", args.flapping), ("--csv", args.csv), ("--interval-revs", args.interval_revs)):
         if value is not None:
             raise InputRangeError(f"{name} needs --maneuver FILE.toml")
-    check_output_dir("--plot", args.plot)
+    check_plot_target(args.plot)
     aircraft, cond, tr, _ = condition_from_args(args)
     rep = wake_report(cond, options)
     chord = aircraft.rotor.chord

@@ -1,6 +1,6 @@
 """Wake geometry plots: from above and from the side with the tip-path plane (like seed Fig. 2.21, 4.57).
 
-matplotlib (extra ``plot``) is imported inside the function, never at module import.
+matplotlib (extra ``plot``) is imported inside the functions (:func:`tablegen.plotting.pyplot`), never at module import.
 """
 
 from __future__ import annotations
@@ -27,10 +27,9 @@ def plot_wake(condition, path, options=None, report=None, title=None):
         Crossings to mark (computed if omitted).
     title : str, optional
     """
-    import matplotlib
+    from tablegen.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.collections import LineCollection
 
     from tablegen.aero import WakeOptions, wake_filaments
@@ -117,10 +116,9 @@ def plot_maneuver_wake(result, path, aircraft, title=None, max_panels=6):
     max_panels : int
         At most this many snapshots are drawn (evenly picked, first and last kept).
     """
-    import matplotlib
+    from tablegen.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     r, chord = aircraft.rotor.radius, aircraft.rotor.chord
     snaps = result.snapshots
