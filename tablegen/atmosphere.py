@@ -42,7 +42,7 @@ class Atmosphere(NamedTuple):
 
 
 def isa(altitude_m, delta_temperature_k=0.0) -> Atmosphere:
-    """ISA air state at a geopotential pressure altitude, with a temperature offset.
+    """ISA air state at a geopotential pressure altitude, with a temperature offset (ISO 2533, ref. [1]).
 
     The pressure follows the standard atmosphere (pressure altitude); the offset ``delta_temperature_k``
     (ISA+dT) changes temperature, hence density and speed of sound, as on a flight manual's

@@ -133,7 +133,7 @@ def initial_state(trim_result, altitude=0.0):
 
 
 def simulate(aircraft, rho, y0, controls: Controls, duration, *, flapping="second-order", dt=0.005) -> Simulation:
-    """Integrate the longitudinal dynamics with RK4 at a fixed step.
+    """Integrate the longitudinal dynamics, seed eqs. (3.22)-(3.41), with RK4 at a fixed step (§3.2.2.3).
 
     Parameters
     ----------

@@ -104,7 +104,11 @@ def _rotor(aircraft, rho, v, gam, x, guess=None):
 
 
 def trim(aircraft, airspeed, flight_path=0.0, rho=1.225, *, guess=None) -> TrimResult:
-    """Trim for airspeed [m/s] and flight-path angle [rad] (positive climb, negative descent).
+    """Trim for airspeed [m/s] and flight-path angle [rad] (positive climb, negative descent), seed §3.5.
+
+    Solves X = Z = M = 0 of eqs. (3.8)-(3.10) (q = 0) for (theta_B, theta0, B1) with the rotor loads
+    (3.12)-(3.13), quasi-steady flapping (3.66)-(3.67) and Glauert inflow (D.14); see the module docstring
+    for why the closed forms (3.61)-(3.65) are not used.
 
     Parameters
     ----------

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+from tablegen.acoustics.observers import hub_velocity_tpp
 from tablegen.errors import InputRangeError
 from tablegen.rotor.inflow import beddoes_inflow, glauert_inflow, induced_inflow
 from tablegen.wake.biot_savart import vatistas_segments
@@ -15,7 +16,6 @@ from tablegen.wake.geometry import (
     TimeIntegratedWake,
     filament_segments,
     quasi_steady_wake,
-    steady_hub_velocity,
 )
 
 R, OMEGA = 5.08, 2 * math.pi * 6.51
@@ -77,7 +77,7 @@ def _integrate(mu, alpha_deg, dpsi_deg, scheme, revs=1.0, turns=3.0):
     dpsi = math.radians(dpsi_deg)
     w = TimeIntegratedWake.from_quasi_steady(0.2, dpsi, turns, 2, R, OMEGA, mu, alpha, li0, gamma=1.0,
                                             scheme=scheme)
-    v_hub = steady_hub_velocity(mu, alpha, OMEGA * R)
+    v_hub = hub_velocity_tpp(mu * OMEGA * R / math.cos(alpha), alpha)  # V = mu Omega R / cos(alpha), D.12
     for _ in range(round(revs * 2 * math.pi / dpsi)):
         w.step(v_hub, li0, lam, mu)
     n = w.nodes.shape[1]

@@ -53,6 +53,8 @@ def direction(azimuth, elevation):
 def hub_velocity_tpp(airspeed, alpha_tpp):
     """Hub velocity relative to the air in TPP axes, V (−cos α_TPP, 0, −sin α_TPP) [m/s] (docs/frames.md).
 
+    The flight-path velocity seen from a TPP tilted back by α_TPP; μ = V cos α_TPP / (ΩR) is seed eq. (D.12).
+
     Parameters
     ----------
     airspeed : float

@@ -172,12 +172,6 @@ def node_velocity(
     return v
 
 
-def steady_hub_velocity(mu, alpha_tpp, tip_speed):
-    """Hub velocity relative to the air in the TPP frame, ``V (-cos a, 0, -sin a)`` (docs/frames.md) [m/s]."""
-    v = mu * tip_speed / np.cos(alpha_tpp)
-    return np.array([-v * np.cos(alpha_tpp), 0.0, -v * np.sin(alpha_tpp)])
-
-
 def blade_tips(psi, n_blades, radius):
     """Tip positions of all blades in the TPP frame [m], shape (n_blades, 3); blade k at psi + 2 pi k / N_b."""
     psi_k = psi + 2.0 * np.pi * np.arange(n_blades) / n_blades
