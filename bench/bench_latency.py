@@ -184,7 +184,7 @@ def main(argv=None):
                 lat.append(time.perf_counter() - t0)
             time.sleep(0.002)
         res["zenoh_state_to_prediction_round_trip"] = pct(lat)
-        res["zenoh_daemon_internal"] = health()["latency"]
+        res["zenoh_daemon_internal"] = health()["latency_by_link"].get("zenoh")
         # MAVLink/UDP at the flight's own rate
         from service.telemetry._common import Counters
         from service.telemetry.tlog import frame_packets
@@ -202,7 +202,7 @@ def main(argv=None):
         time.sleep(0.5)
         h = health()
         res["mavlink_predictions"] = preds["n"] - n0
-        res["mavlink_daemon_internal_all"] = h["latency"]
+        res["mavlink_daemon_internal"] = h["latency_by_link"].get("mavlink")
         # sustained rate
         h0 = health()
         rss0 = rss_kb(proc.pid)

@@ -1,6 +1,7 @@
 """``qsam``: the online cockpit acoustic advisory service (docs/architecture.md §4-6, docs/service.md).
 
-``qsam replay LOG --table FILE --out FILE.csv [--config configs/service.toml] [--plot FILE.png] [--realtime]``
+``qsam replay LOG --table FILE --out FILE.csv [--config configs/service.toml] [--plot FILE.png] [--align MODE]
+[--realtime]``
 runs the online pipeline (service/pipeline.py) over a recorded telemetry log: one CSV row per prediction.
 ``qsam run --config configs/service.toml [--table FILE] [--mavlink URL] [--gcs URL]`` runs it live
 (service/daemon.py): MAVLink and zenoh in, predictions on zenoh and advisories to the ground station out.
@@ -58,6 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prediction rate [Hz] (default: the log's attitude rate, at most 50 Hz)")
     p.add_argument("--system-id", type=int, default=None, metavar="ID",
                    help="MAVLink system id of the vehicle (default: the most frequent vehicle heartbeat)")
+    p.add_argument("--align", choices=("interpolate", "extrapolate", "latest"), default="interpolate",
+                   help="how each input is brought to the state times: 'interpolate' between its samples before "
+                   "and after (default; offline only), or causally as 'qsam run' does: 'extrapolate' along its "
+                   "last two samples (the daemon's default) or 'latest' (hold); docs/service.md §6")  # fmt: skip
     p.add_argument("--realtime", action="store_true", help="pace the replay at the log's own speed")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_replay)
@@ -164,7 +169,7 @@ def run_replay(args) -> int:
     with open_table(args.table) as table:
         pipe = Pipeline(table, config)
         log = read_log(args.log, system_id=args.system_id)
-        state = build_state(log, rate_hz=args.rate, aircraft=pipe.aircraft)
+        state = build_state(log, rate_hz=args.rate, aircraft=pipe.aircraft, align=args.align)
         if len(state) == 0:
             from tablegen.errors import InputRangeError
 
@@ -233,7 +238,7 @@ def run_demo(args) -> int:
     print(f"[3/3] qsam replay {tlog} through {table}", flush=True)
     replay = argparse.Namespace(log=str(tlog), table=str(table), out=str(out / f"{args.maneuver}-replay.csv"),
                                 config=None, plot=str(out / f"{args.maneuver}-replay.png"), rate=None, system_id=None,
-                                realtime=False, quiet=True)  # fmt: skip
+                                align="interpolate", realtime=False, quiet=True)  # fmt: skip
     return run_replay(replay)
 
 

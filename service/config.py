@@ -22,6 +22,7 @@ from pathlib import Path
 from service.advisories import AdvisorySettings
 from service.observers import DirectionObserver, GeoReference, GroundObserver, geodetic_to_ned
 from service.propagation import GROUND_MODELS, PropagationOptions
+from service.state import ALIGNS
 from tablegen.errors import ConfigError
 
 SINKS = ("zenoh", "mavlink", "csv", "hdf5")
@@ -39,7 +40,7 @@ class MavlinkSettings:
     gcs: str = ""
     system_id: int | None = None
     named_value_rate_hz: float = 2.0
-    align: str = "interpolate"
+    align: str = "extrapolate"
     max_rate_hz: float = 50.0
     max_wait_s: float = 0.5
     stale_after_s: float = 1.0
@@ -89,10 +90,12 @@ class ServiceConfig:
     mavlink: MavlinkSettings = field(default_factory=MavlinkSettings)
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)
     health: HealthSettings = field(default_factory=HealthSettings)
+    table_cache_mb: float = 1024.0  # [table] cache_mb: the reader's point cache (qsam run)
+    table_preload: bool = True  # [table] preload: fill it at start-up (qsam run)
 
 
 _SECTIONS = {
-    "table": {"path", "aircraft"},
+    "table": {"path", "aircraft", "cache_mb", "preload"},
     "aircraft": {"mass_kg"},
     "reference": {"latitude_deg", "longitude_deg", "altitude_m"},
     "advisories": {"bvispl_on_db", "hysteresis_db", "hold_s", "alpha_step_deg", "ct_step", "min_gain_db"},
@@ -204,6 +207,8 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
             raise ConfigError(f"table.{key}: missing; expected the table file and the aircraft name it was built for")
     table_path = _str("table.path", table["path"], "the HDF5 table file")
     aircraft = _str("table.aircraft", table["aircraft"], "the aircraft name the table must carry")
+    cache_mb = _num("table.cache_mb", table.get("cache_mb", 1024.0), 1.0, 65536.0, "MiB of table points kept in memory")
+    preload = _bool("table.preload", table.get("preload", True))
     ac = _table(data, "aircraft")
     mass = _num("aircraft.mass_kg", ac["mass_kg"], 0.5, 50000.0, "the gross mass in kg") if "mass_kg" in ac else None
     rsec = _table(data, "reference")
@@ -273,7 +278,7 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     if "csv" in sinks and csv is None:
         raise ConfigError("output.csv: missing; the csv sink needs a file path")
     return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
-                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data))
+                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload)
 
 
 def _choice(where, raw, choices):
@@ -311,7 +316,7 @@ def _mavlink(data) -> MavlinkSettings:
         system_id=_int("mavlink.system_id", sysid, 0, 255, "the vehicle's system id; 0 = from its heartbeat") or None,
         named_value_rate_hz=_num("mavlink.named_value_rate_hz", sec.get("named_value_rate_hz", d.named_value_rate_hz),
                                  1.0, 5.0, "Hz"),
-        align=_choice("mavlink.align", sec.get("align", d.align), ("interpolate", "latest")),
+        align=_choice("mavlink.align", sec.get("align", d.align), ALIGNS),
         max_rate_hz=_num("mavlink.max_rate_hz", sec.get("max_rate_hz", d.max_rate_hz), 1.0, 1000.0, "Hz"),
         max_wait_s=_num("mavlink.max_wait_s", sec.get("max_wait_s", d.max_wait_s), 0.0, 10.0, "seconds"),
         stale_after_s=_num("mavlink.stale_after_s", sec.get("stale_after_s", d.stale_after_s), 0.05, 60.0, "seconds"),

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import signal
+import sys
 import threading
 import time
 
@@ -31,7 +32,11 @@ from service.outputs.ring import Ring
 
 #: Input ring size (items between the receive threads and the work thread).
 RING_SIZE = 4096
+#: Most ring items handled as one burst (their samples predicted together, Pipeline.step_many).
+MAX_BURST = 256
 LOOP_WAIT_S = 0.05
+#: The interpreter's thread switch interval while the daemon runs [s] (Python's default is 5 ms).
+GIL_SWITCH_S = 2e-4
 STATUS_PERIOD_S = 1.0
 
 
@@ -83,10 +88,19 @@ class Daemon:
         from service.pipeline import Pipeline
         from tablegen.table import open_table
 
+        # a receive thread parsing a burst of packets holds the GIL for up to the switch interval (5 ms by
+        # default) while the work thread waits to publish: a shorter one bounds that wait
+        sys.setswitchinterval(GIL_SWITCH_S)
+
         set_log_level(self.config.health.log_level)
-        self.table = open_table(self.table_path)
+        self.table = open_table(self.table_path, cache_bytes=int(self.config.table_cache_mb * 2**20))
         try:
             self.pipe = Pipeline(self.table, self.config)
+            preload = None
+            if self.config.table_preload:
+                # every grid point in memory before the first prediction: entering a new grid cell then costs
+                # no file reads (about 1 ms per point otherwise)
+                preload = self.table.preload()
         except Exception:
             self.table.close()
             raise
@@ -101,7 +115,8 @@ class Daemon:
             raise
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
-            zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port)  # fmt: skip
+            zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,
+            table_preload=preload)  # fmt: skip
 
     def _gcs_desc(self):
         if self.gcs is None:
@@ -141,15 +156,11 @@ class Daemon:
             item = self.ring.get(LOOP_WAIT_S)
             if item is not None:
                 self.last_input = time.monotonic()
-                try:
-                    self._handle(item)
-                except Exception as exc:
-                    self.health.reject("internal_error")
-                    log("item_failed", "error", error=repr(exc))
+                self._handle_burst([item, *self.ring.drain(MAX_BURST - 1)])
             now = time.monotonic()
             if now - self.last_input > m.stale_after_s and self.status != "stale" and self.status != "waiting":
                 for s in self.live.flush():
-                    self._sample(s, self.last_input_perf)
+                    self._sample(s, self.last_input_perf, "mavlink")
                 self._set_status("stale", "no input for %.2f s" % (now - self.last_input))
             if self.gcs is not None and now >= next_hb:
                 next_hb = now + 1.0
@@ -169,40 +180,70 @@ class Daemon:
 
     last_input_perf = 0.0
 
-    def _handle(self, item) -> None:
+    def _handle_burst(self, items) -> None:
+        """The items waiting in the ring, in order: their fresh state samples are predicted together
+        (:meth:`service.pipeline.Pipeline.step_many`; one sample alone by ``step``), a stale one in between
+        publishes ``stale`` in its place. One bad item never stops the others."""
+        fresh: list = []  # (sample, receive time, link)
+        for item in items:
+            try:
+                for sample, recv in self._samples(item):
+                    if sample.stale:
+                        self._predict(fresh)
+                        fresh = []
+                        self._sample(sample, recv, item[0])
+                    else:
+                        fresh.append((sample, recv, item[0]))
+            except Exception as exc:
+                self.health.reject("internal_error")
+                log("item_failed", "error", error=repr(exc))
+        self._predict(fresh)
+
+    def _samples(self, item) -> list:
+        """The state samples one ring item completes, each with the item's receive time [perf_counter s]."""
         kind, recv, payload = item
         self.last_input_perf = recv
         if kind == "mavlink":
-            for s in self.live.add_message(payload):
-                self._sample(s, recv)
-            return
+            return [(s, recv) for s in self.live.add_message(payload)]
         try:
             obj = json.loads(payload)
             sample = sample_from_json(obj, aircraft=self.pipe.aircraft)
         except (ValueError, UnicodeDecodeError, RecursionError) as exc:
             self.health.reject("bad_state_json")
             log("state_rejected", "debug", error=str(exc)[:200])
-            return
+            return []
         if sample.t <= self._last_zenoh_t:
             self.health.reject("time_backwards")
-            return
+            return []
         self._last_zenoh_t = sample.t
-        self._sample(sample, recv)
+        return [(sample, recv)]
 
-    def _sample(self, sample, recv) -> None:
+    def _predict(self, fresh) -> None:
+        if not fresh:
+            return
+        try:
+            outs = self.pipe.step_many([(s.t, s.inputs) for s, _, _ in fresh])
+        except Exception as exc:
+            self.health.reject("internal_error")
+            log("item_failed", "error", error=repr(exc))
+            return
+        for (sample, recv, link), out in zip(fresh, outs, strict=True):
+            self._publish(out, sample, recv, link)
+
+    def _sample(self, sample, recv, link) -> None:
+        """One sample: a stale one publishes ``stale``, a fresh one is predicted and published."""
         if sample.stale:
             with self.health.lock:
                 self.health.stale_samples += 1
             self._set_status("stale", "stale input: " + ", ".join(sample.stale_fields))
             return
-        out = self.pipe.step(sample.t, **sample.inputs)
+        self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link)
+
+    def _publish(self, out, sample, recv, link) -> None:
         pred = prediction_json(out, sample)
         if self.zenoh is not None:
             self.zenoh.put("prediction", json.dumps(pred).encode())
-        done = time.perf_counter()
-        with self.health.lock:
-            self.health.predictions += 1
-            self.health.latency.append(done - recv)
+        self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
         for ev in out["events"]:
             with self.health.lock:

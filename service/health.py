@@ -2,9 +2,10 @@
 
 :class:`Health` counts messages in (per link), messages rejected (per reason), predictions out, stale samples and
 stale periods, messages dropped by a full input ring, and keeps the last :data:`LATENCY_WINDOW` latencies (state
-message received -> its prediction published) for percentiles. The Prometheus endpoint (``prometheus-client``, a
-maintained library for exactly this) is optional and bound to 127.0.0.1 only; it reads the counters when scraped,
-so the work loop pays nothing for it. Logs are JSON lines on stderr (:func:`log`), one object per event.
+message received -> its prediction published) for percentiles, over all links and per link. The Prometheus
+endpoint (``prometheus-client``, a maintained library for exactly this) is optional and bound to 127.0.0.1 only;
+it reads the counters when scraped, so the work loop pays nothing for it. Logs are JSON lines on stderr
+(:func:`log`), one object per event.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ class Health:
         self.advisories = 0
         self.started = time.monotonic()
         self.latency: deque = deque(maxlen=LATENCY_WINDOW)
+        self.latency_by_link: dict[str, deque] = {}  # link -> its own latency window
         self._server = None
         self.sources: list = []  # Counters of other parts (service/live.py): reason -> n, merged into rejected
 
@@ -70,8 +72,18 @@ class Health:
         with self.lock:
             self.rejected[reason] += n
 
-    def percentiles(self) -> dict:
-        lat = np.array(self.latency, float)
+    def predicted(self, link: str, latency_s: float) -> None:
+        """One prediction published, ``latency_s`` after its state message came in on ``link``."""
+        with self.lock:
+            self.predictions += 1
+            self.latency.append(latency_s)
+            d = self.latency_by_link.get(link)
+            if d is None:
+                d = self.latency_by_link[link] = deque(maxlen=LATENCY_WINDOW)
+            d.append(latency_s)
+
+    def percentiles(self, window=None) -> dict:
+        lat = np.array(self.latency if window is None else window, float)
         if not lat.size:
             return {"p50_ms": None, "p99_ms": None, "max_ms": None, "n": 0}
         p50, p99 = np.percentile(lat, [50, 99])
@@ -96,7 +108,8 @@ class Health:
                     "rejected": rejected,
                     "dropped": self.ring.dropped if self.ring is not None else 0, "predictions": self.predictions,
                     "stale_samples": self.stale_samples, "stale_periods": self.stale_periods,
-                    "advisories": self.advisories, "latency": self.percentiles()}
+                    "advisories": self.advisories, "latency": self.percentiles(),
+                    "latency_by_link": {k: self.percentiles(v) for k, v in self.latency_by_link.items()}}
 
     # ------------------------------------------------------------------ Prometheus
     def serve_prometheus(self, port: int) -> int:

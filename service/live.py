@@ -9,12 +9,21 @@ per trigger (default ``attitude``: one per ATTITUDE, at most ``max_rate_hz``) at
 replay's rules, field by field (the same sources, priorities, timeouts (:data:`service.state.TIMEOUTS`) and
 derived quantities), so that the live state of a replayed log equals the replay's state:
 
-- ``align = "interpolate"`` (default): each input is interpolated linearly between its samples before and
-  after the trigger time, as the replay does. The sample is therefore emitted only once every input has a
+- ``align = "extrapolate"`` (the daemon's default, causal): no wait; each input is followed along the line
+  through its last two samples up to the trigger time (at most one of its sample intervals ahead, then held).
+  Only the trigger stream's own sample at the trigger time is used; the other inputs' samples count only when
+  stamped before it (``strict``), so the result does not depend on the order in which one instant's messages
+  arrive. ``qsam replay --align extrapolate`` builds the same state from the recorded log;
+- ``align = "latest"`` (causal): no wait; each input's latest sample is held (a zero-order hold);
+- ``align = "interpolate"``: each input is interpolated linearly between its samples before and after the
+  trigger, as ``qsam replay`` does by default. The sample is therefore emitted only once every input has a
   sample at or after the trigger time (or has been silent for longer than ``max_wait_s``, its value then held):
-  it waits for the slowest input's next sample (0.2 s for a 5 Hz SCALED_PRESSURE);
-- ``align = "latest"``: no wait; each input's latest sample is held (a zero-order hold). The levels then differ
-  from the replay's by what the inputs change within one of their sample intervals.
+  it waits for the slowest input's next sample (0.2 s for a 5 Hz SCALED_PRESSURE).
+
+Without an accelerometer the specific force is the ground velocity differentiated (backward, between this
+sample and the one before), minus gravity, in body axes, as the replay's in its causal modes. MAVLink's
+ATTITUDE always carries the body rates and its position messages the vertical speed, so the replay's other
+derived fallbacks (pitch rate, vertical speed from the attitude and altitude histories) are not needed live.
 
 A sample is ``stale`` when an input a prediction rests on (:data:`service.pipeline.REQUIRED`) is stale or not
 finite; the daemon never predicts from it. Nothing here raises on data: bad messages are counted.
@@ -27,7 +36,7 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from service.pipeline import REQUIRED
-from service.state import AIR_TEMPERATURE_RANGE, TIMEOUTS, pressure_altitude
+from service.state import AIR_TEMPERATURE_RANGE, ALIGNS, SAME_TIME_S, TIMEOUTS, pressure_altitude
 from service.telemetry._common import BACK_TOLERANCE_S, FORWARD_JUMP_S
 from service.telemetry.tlog import (
     CONTROL_NAMES,
@@ -39,9 +48,8 @@ from service.telemetry.tlog import (
     PRESSURE_PRIORITY,
     convert,
 )
-from tablegen.atmosphere import H_MAX, R_AIR, isa
+from tablegen.atmosphere import G0, H_MAX, R_AIR, isa
 
-ALIGNS = ("interpolate", "latest")
 #: Consecutive timed records behind the clock after which a jump back is a reboot, not late packets.
 REBOOT_AFTER = 16
 #: Samples kept per input stream.
@@ -85,8 +93,12 @@ class _Series:
     def has(self, name: str) -> bool:
         return any(name in r and math.isfinite(r[name]) for r in self.rows)
 
-    def at(self, name: str, t: float, timeout: float, angle: bool = False):
-        """(value, stale) at ``t``: the replay's ``_resample`` on this stream's finite samples of ``name``."""
+    def at(self, name: str, t: float, timeout: float, angle: bool = False, align: str = "interpolate",
+           strict: bool = False):
+        """(value, stale) at ``t``: the replay's ``service.state._resample`` on this stream's finite samples of
+        ``name`` (the same ``align`` and ``strict`` rules, one time at a time)."""
+        if align != "interpolate":
+            return self._causal(name, t, timeout, angle, align, strict)
         before = after = None
         for k in range(len(self.t) - 1, -1, -1):
             v = self.rows[k].get(name, math.nan)
@@ -110,6 +122,38 @@ class _Series:
             v = math.atan2(math.sin(v), math.cos(v))
         return v, (t - t0) > timeout or (t1 - t0) > 2 * timeout
 
+    def _causal(self, name, t, timeout, angle, align, strict):
+        limit = t - SAME_TIME_S if strict else t + SAME_TIME_S
+        last = prev = None
+        for k in range(len(self.t) - 1, -1, -1):
+            if self.t[k] > limit:
+                continue
+            v = self.rows[k].get(name, math.nan)
+            if not math.isfinite(v):
+                continue
+            if last is None:
+                last = (self.t[k], v)
+                if align == "latest":
+                    break
+            else:
+                prev = (self.t[k], v)
+                break
+        if last is None:
+            return math.nan, True
+        t1, v1 = last
+        age = t - t1
+        v = v1
+        if prev is not None:
+            t0, v0 = prev
+            dt = t1 - t0
+            if 0 < dt <= timeout:
+                if angle:
+                    v1 = v0 + math.remainder(v1 - v0, 2 * math.pi)
+                v = v1 + (v1 - v0) / dt * min(max(age, 0.0), dt)
+        if angle:
+            v = math.atan2(math.sin(v), math.cos(v))
+        return v, age > timeout
+
 
 def _text(raw) -> str:
     return (raw.decode(errors="replace") if isinstance(raw, bytes | bytearray) else str(raw)).rstrip("\x00")
@@ -129,7 +173,7 @@ class LiveState:
         Overrides of :data:`service.state.TIMEOUTS` [s].
     """
 
-    def __init__(self, *, aircraft=None, system_id: int | None = None, align: str = "interpolate",
+    def __init__(self, *, aircraft=None, system_id: int | None = None, align: str = "extrapolate",
                  max_rate_hz: float = 50.0, max_wait_s: float = 0.5, trigger: str = "attitude",
                  timeouts: dict | None = None, origin_altitude_m: float | None = None):
         if align not in ALIGNS:
@@ -157,6 +201,7 @@ class LiveState:
         self._pending: deque = deque()
         self._forced: list = []
         self._last_trigger = -math.inf
+        self._prev_velocity = None  # (t, vn, ve, vd) of the sample before (the derived specific force)
         self.clock = -math.inf
 
     # ------------------------------------------------------------------ messages in
@@ -323,11 +368,13 @@ class LiveState:
         stale: dict[str, bool] = {}
         nan = math.nan
 
+        align, trigger = self.align, self.trigger
+
         def get(stream, name, angle=False):
             s = S.get(stream)
             if s is None:
                 return nan, True
-            return s.at(name, t, tmo.get(stream, 1.0), angle)
+            return s.at(name, t, tmo.get(stream, 1.0), angle, align, stream != trigger)
 
         phi, s1 = get("attitude", "roll", True)
         theta, s2 = get("attitude", "pitch", True)
@@ -370,6 +417,17 @@ class LiveState:
         if "accel" in S:
             fx, stale["fx"] = get("accel", "ax")
             fz, stale["fz"] = get("accel", "az")
+        elif vel is not None and "attitude" in S and math.isfinite(vd):
+            # no accelerometer: the ground velocity differentiated (backward, from the sample before), minus
+            # gravity, in body axes -- the replay's derived specific force (service/state.py)
+            prev, self._prev_velocity = self._prev_velocity, (t, vn, ve, vd)
+            if prev is not None and t > prev[0]:
+                dt = t - prev[0]
+                fx, _fy, fz = _body_from_ned(phi, theta, psi, (vn - prev[1]) / dt, (ve - prev[2]) / dt,
+                                             (vd - prev[3]) / dt - G0)
+            else:
+                fx = fz = nan
+            stale["fx"] = stale["fz"] = sn or se or sd or att_stale
         else:
             fx = fz = nan
             stale["fx"] = stale["fz"] = True
@@ -384,7 +442,7 @@ class LiveState:
         if "nvf:theta0" in S:  # the replay's controls stream exists when QSAM_TH0 is logged
             for k in ("theta0", "B1"):
                 s = S.get(f"nvf:{k}")
-                controls[k] = s.at("value", t, tmo["controls"])[0] if s is not None else nan
+                controls[k] = s.at("value", t, tmo["controls"], False, align, True)[0] if s is not None else nan
         if "position_ned" in S:
             position = tuple(get("position_ned", k)[0] for k in ("n", "e", "d"))
         else:
@@ -408,13 +466,13 @@ class LiveState:
     def _density(self, get, S):
         if "pressure" in S and S["pressure"].has("pressure"):
             p, _ = get("pressure", "pressure")
-            hp = min(max(float(pressure_altitude(p)), -500.0), H_MAX) if math.isfinite(p) else 0.0
-            t_isa = float(isa(hp if math.isfinite(hp) else 0.0).temperature)
             tm = math.nan
             if S["pressure"].has("temperature"):
                 tm, _ = get("pressure", "temperature")
-            good = AIR_TEMPERATURE_RANGE[0] < tm < AIR_TEMPERATURE_RANGE[1]
-            return p / (R_AIR * (tm if good else t_isa))
+            if AIR_TEMPERATURE_RANGE[0] < tm < AIR_TEMPERATURE_RANGE[1]:
+                return p / (R_AIR * tm)
+            hp = min(max(float(pressure_altitude(p)), -500.0), H_MAX) if math.isfinite(p) else 0.0
+            return p / (R_AIR * float(isa(hp if math.isfinite(hp) else 0.0).temperature))
         if "global_position" in S and S["global_position"].has("alt"):
             h, _ = get("global_position", "alt")
         elif "position_ned" in S and S["position_ned"].has("d") and self.origin_altitude is not None:
@@ -436,6 +494,8 @@ def _body_from_ned(phi, theta, psi, xn, xe, xd):
     return xb, yb, zb
 
 
+#: The zenoh state's default air density: ISA at sea level [kg/m^3].
+RHO_SEA_LEVEL = float(isa(0.0).density)
 #: Keys of the zenoh state input (docs/service.md §6): required ones, then optional ones.
 JSON_REQUIRED = ("t", "u", "w", "q", "fx", "fz", "theta")
 JSON_OPTIONAL = ("rho", "omega", "theta0", "B1", "heading", "roll", "track", "position")
@@ -473,7 +533,7 @@ def sample_from_json(obj, *, aircraft=None) -> LiveSample:
     stale_flag = obj.get("stale", False)
     if not isinstance(stale_flag, bool):
         raise ValueError(f"state.stale: {stale_flag!r}; expected true or false")
-    rho = opt.get("rho", float(isa(0.0).density))
+    rho = opt["rho"] if "rho" in opt else RHO_SEA_LEVEL
     omega = opt.get("omega", float(aircraft.rotor.omega) if aircraft is not None else math.nan)
     heading = opt.get("heading", 0.0)
     inputs = {"rho": rho, "u": vals["u"], "w": vals["w"], "q": vals["q"], "fx": vals["fx"], "fz": vals["fz"],

@@ -32,7 +32,7 @@ import numpy as np
 from service.advisories import AdvisorySettings, AdvisoryState, remedy, step
 from service.observers import observer_geometry, observer_geometry_one
 from service.propagation import band_metrics, propagate_harmonics
-from service.qsam import QsamModel, describe_reasons, map_sample, map_states
+from service.qsam import QsamModel, TablePoint, describe_reasons, map_sample, map_states
 from tablegen.aircraft import load_aircraft_text
 from tablegen.errors import ConfigError
 
@@ -252,6 +252,98 @@ class Pipeline:
             out["events"] = self._advise(float(t), tp.mu, tp.alpha_tpp, tp.ct, geo, 0, met.bvispl_db)
         out["advisory"] = " | ".join(self.active_advisories())
         return out
+
+
+    # ------------------------------------------------------------------ a burst of samples (live, behind)
+    def step_many(self, samples) -> list[dict]:
+        """:meth:`step` for several live samples in order, ``samples`` a sequence of ``(t, inputs)`` with the
+        keyword arguments of :meth:`step`; returns one output dict per sample (the same keys and, to the
+        rounding of the solvers, the same numbers; tests/test_pipeline_live.py).
+
+        The daemon uses it when its input ring holds more than one sample: the rotor mapping, the geometry, the
+        table read and the propagation are vectorised over the burst (as :meth:`run`), the advisories stepped
+        sample by sample. It keeps the daemon's rate above its input's when the samples come faster than
+        :meth:`step` alone can take them.
+        """
+        n = len(samples)
+        if n == 0:
+            return []
+        if n == 1:
+            return [self.step(samples[0][0], **samples[0][1])]
+        t = np.array([float(x[0]) for x in samples])
+        ins = [x[1] for x in samples]
+
+        def col(key, default=np.nan):
+            return np.array([float(default if d.get(key) is None else d[key]) for d in ins])
+
+        controls = {}
+        for key in ("theta0", "B1"):
+            given = [d.get(key) is not None for d in ins]
+            if all(given):
+                controls[key] = col(key)
+            elif any(given):  # some samples report the controls, some not: one at a time
+                return [self.step(tt, **d) for tt, d in samples]
+            else:
+                controls[key] = None
+        rho, u, w, q, fx, fz, theta = (col(k) for k in ("rho", "u", "w", "q", "fx", "fz", "theta"))
+        omega = col("omega")
+        heading, roll = col("heading", 0.0), col("roll", 0.0)
+        track = np.array([float(d["heading"] if d.get("track") is None else d["track"]) if d.get("heading")
+                          is not None or d.get("track") is not None else 0.0 for d in ins])
+        guess = None
+        if self._last is not None and math.isfinite(self._last.a1) and math.isfinite(self._last.lambda_tpp):
+            guess = (self._last.a1, self._last.lambda_tpp)
+        tp = map_states(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=controls["theta0"],
+                        B1=controls["B1"], guess=guess, continuity=True)  # fmt: skip
+        good = np.isfinite(tp.mu) & np.isfinite(tp.alpha_tpp) & np.isfinite(tp.ct) & (np.nan_to_num(tp.ct) > 0)
+        valid = good & ~np.asarray(tp.outside_model, bool)
+        has_pos = [d.get("position") is not None for d in ins]
+        position = None
+        if any(has_pos):
+            position = np.array([np.asarray(d["position"], float).reshape(3) if h else np.full(3, np.nan)
+                                 for d, h in zip(ins, has_pos, strict=True)])  # fmt: skip
+        c = self.config.propagation.speed_of_sound
+        geo = observer_geometry(self.observers, pitch=theta, tpp_tilt=np.nan_to_num(tp.tpp_tilt),
+                                b1=np.nan_to_num(tp.b1), heading=heading, roll=roll, track=track, position=position,
+                                default_distance=self.r_ref, ground_down=self.ground_down,
+                                velocity=_body_to_ned(u, w, theta, heading, roll), speed_of_sound=c)  # fmt: skip
+        k = len(self.names)
+        ms = np.full((n, k, 40), np.nan)
+        outside_env = np.zeros(n, dtype=bool)
+        dir_ok = np.isfinite(geo.azimuth) & np.isfinite(geo.elevation)
+        rows = np.nonzero(valid)[0]
+        if rows.size:
+            idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
+                                        np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
+            vals, out_env, _ = self.table.harmonics_series(tp.mu[rows], tp.alpha_tpp[rows], tp.ct[rows], idx)
+            vals[~dir_ok[rows]] = np.nan
+            ms[rows] = vals
+            outside_env[rows] = out_env
+        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
+                                   image_distance=geo.image_distance if self.ground_down is not None else None)
+        with np.errstate(invalid="ignore"):
+            met = band_metrics(prop, self.bpf)
+        mets = {m: np.asarray(getattr(met, m)) for m in LEVELS}
+        outs = []
+        for i in range(n):
+            out = {"t": float(t[i]), "mu": float(tp.mu[i]), "alpha_tpp": float(tp.alpha_tpp[i]), "ct": float(tp.ct[i]),
+                   "theta0": float(tp.theta0[i]), "B1": float(tp.B1[i]), "a1": float(tp.a1[i]),
+                   "outside_model": bool(tp.outside_model[i]),
+                   "outside_reason": describe_reasons(int(tp.outside_reason[i])), "outside_envelope": False,
+                   "levels": {}, "events": []}  # fmt: skip
+            outs.append(out)
+            if not good[i]:
+                continue
+            self._last = TablePoint(**{f: getattr(tp, f)[i] for f in TablePoint.__dataclass_fields__})
+            if not valid[i]:
+                continue
+            out["outside_envelope"] = bool(outside_env[i])
+            out["levels"] = {name: {m: float(mets[m][i, j]) for m in LEVELS} for j, name in enumerate(self.names)}
+            if not outside_env[i]:
+                out["events"] = self._advise(float(t[i]), float(tp.mu[i]), float(tp.alpha_tpp[i]), float(tp.ct[i]),
+                                             geo, i, mets["bvispl_db"][i])  # fmt: skip
+            out["advisory"] = " | ".join(self.active_advisories())
+        return outs
 
 
 def _settings_dict(s: AdvisorySettings) -> dict:

@@ -54,6 +54,10 @@ TIMEOUTS = {
 #: Temperatures outside this range are not taken as air temperatures [K].
 AIR_TEMPERATURE_RANGE = (180.0, 340.0)
 SOURCES = ("measured", "derived", "default", "missing")
+#: How inputs are brought to the state's times (:func:`_resample`); the live daemon's default is causal.
+ALIGNS = ("interpolate", "extrapolate", "latest")
+#: Sample times within this of a state time count as at it (the rounding of the logs' clocks) [s].
+SAME_TIME_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -108,23 +112,52 @@ def pressure_altitude(pressure_pa):
     return T0 / LAPSE * (1.0 - (p / P0) ** (R_AIR * LAPSE / G0))
 
 
-def _resample(ts, vs, grid, timeout, angle=False):
-    """Linear interpolation of finite samples onto ``grid``: (values, stale). NaN before the first sample;
-    the last value is held after the last one (stale once older than ``timeout``)."""
+def _resample(ts, vs, grid, timeout, angle=False, align="interpolate", strict=False):
+    """Finite samples ``(ts, vs)`` at the times ``grid``: (values, stale). NaN before the first sample.
+
+    ``align`` (docs/service.md §6, the same rules as :class:`service.live.LiveState`):
+
+    - ``"interpolate"``: linear between the samples before and after each time (non-causal: it uses the next
+      sample); the last value is held after the last one, stale once older than ``timeout`` or when the two
+      samples interpolated between are more than ``2 timeout`` apart;
+    - ``"extrapolate"``: causal; the line through the last two samples at or before the time, followed at
+      most one of their sample intervals ahead and then held (a hold where the two are more than ``timeout``
+      apart); stale once the last sample is older than ``timeout``;
+    - ``"latest"``: causal; the last sample at or before the time (a zero-order hold).
+
+    ``strict`` (causal modes): only samples earlier than the time by more than :data:`SAME_TIME_S` count, so
+    that a sample stamped with the trigger's own time but received after it is never used, live or here.
+    """
     ok = np.isfinite(vs)
     ts, vs = ts[ok], vs[ok]
     if len(ts) == 0:
         return np.full(len(grid), np.nan), np.ones(len(grid), bool)
     if angle:
         vs = np.unwrap(vs)
-    v = np.interp(grid, ts, vs)
-    i = np.searchsorted(ts, grid, side="right") - 1
-    before = i < 0
-    age = grid - ts[np.clip(i, 0, None)]
-    # a sample is fresh if the latest input is within the timeout and the next one, if interpolated to, too
-    j = np.clip(i + 1, 0, len(ts) - 1)
-    gap = np.where((i >= 0) & (i + 1 < len(ts)), ts[j] - ts[np.clip(i, 0, None)], 0.0)
-    stale = before | (age > timeout) | (gap > 2 * timeout)
+    if align == "interpolate":
+        v = np.interp(grid, ts, vs)
+        i = np.searchsorted(ts, grid, side="right") - 1
+        before = i < 0
+        age = grid - ts[np.clip(i, 0, None)]
+        # a sample is fresh if the latest input is within the timeout and the next one, if interpolated to, too
+        j = np.clip(i + 1, 0, len(ts) - 1)
+        gap = np.where((i >= 0) & (i + 1 < len(ts)), ts[j] - ts[np.clip(i, 0, None)], 0.0)
+        stale = before | (age > timeout) | (gap > 2 * timeout)
+    elif align in ("extrapolate", "latest"):
+        i = np.searchsorted(ts, grid - SAME_TIME_S if strict else grid + SAME_TIME_S, side="right") - 1
+        before = i < 0
+        ic = np.clip(i, 0, None)
+        v = vs[ic].copy()
+        age = grid - ts[ic]
+        if align == "extrapolate":
+            ip = np.clip(i - 1, 0, None)
+            dt = ts[ic] - ts[ip]
+            line = (i >= 1) & (dt > 0) & (dt <= timeout)
+            slope = np.where(line, (vs[ic] - vs[ip]) / np.where(line, dt, 1.0), 0.0)
+            v = v + slope * np.clip(age, 0.0, dt)
+        stale = before | (age > timeout)
+    else:
+        raise ValueError(f"align: {align!r}; expected one of {ALIGNS}")
     v[before] = np.nan
     if angle:
         v = np.angle(np.exp(1j * v))
@@ -132,8 +165,9 @@ def _resample(ts, vs, grid, timeout, angle=False):
 
 
 class _Sampler:
-    def __init__(self, log, grid, timeouts):
+    def __init__(self, log, grid, timeouts, align="interpolate", trigger=None):
         self.log, self.grid, self.timeouts = log, grid, timeouts
+        self.align, self.trigger = align, trigger
 
     def has(self, stream, field=None):
         s = self.log.streams.get(stream)
@@ -143,7 +177,8 @@ class _Sampler:
 
     def get(self, stream, field, angle=False):
         s = self.log.streams[stream]
-        return _resample(s.t, np.asarray(s[field], float), self.grid, self.timeouts.get(stream, 1.0), angle)
+        return _resample(s.t, np.asarray(s[field], float), self.grid, self.timeouts.get(stream, 1.0), angle,
+                         self.align, strict=stream != self.trigger)
 
     def name(self, stream):
         return self.log.streams[stream].source
@@ -177,7 +212,7 @@ def _grid(log, rate_hz, max_rate_hz):
     if not parts:
         raise TelemetryError(f"{log.path}: fewer than two {base.source} samples in every segment; expected a log "
                              "with a time history")
-    return np.concatenate(parts), np.concatenate(segs), float(rate_hz), base.source
+    return np.concatenate(parts), np.concatenate(segs), float(rate_hz), name
 
 
 def _body_from_ned(phi, theta, psi, xn, xe, xd):
@@ -189,18 +224,26 @@ def _body_from_ned(phi, theta, psi, xn, xe, xd):
     return xb, yb, zb
 
 
-def _gradient(grid, seg, v):
-    """Time derivative on the grid, within segments (NaN where the segment has fewer than 2 samples)."""
+def _gradient(grid, seg, v, causal=False):
+    """Time derivative on the grid, within segments (NaN where the segment has fewer than 2 samples).
+
+    Central differences (``np.gradient``), or with ``causal`` backward ones (the live daemon's: the state
+    before; NaN at a segment's first sample)."""
     out = np.full(len(grid), np.nan)
     for k in np.unique(seg):
-        m = seg == k
-        if m.sum() >= 2:
+        m = np.nonzero(seg == k)[0]
+        if len(m) < 2:
+            continue
+        if causal:
+            out[m[1:]] = np.diff(v[m]) / np.diff(grid[m])
+        else:
             out[m] = np.gradient(v[m], grid[m])
     return out
 
 
 def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_RATE_HZ, aircraft=None,
-                origin_altitude_m: float | None = None, timeouts: dict | None = None) -> State:
+                origin_altitude_m: float | None = None, timeouts: dict | None = None,
+                align: str = "interpolate") -> State:
     """Time-aligned state of a telemetry log (module docstring).
 
     Parameters
@@ -215,10 +258,18 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
         log has neither a static pressure nor a GPS altitude.
     timeouts : dict, optional
         Overrides of :data:`TIMEOUTS` per input stream [s].
+    align : str
+        How the inputs are brought to the state times (:func:`_resample`): ``"interpolate"`` (the default
+        offline: between the samples before and after), or the live daemon's causal ``"extrapolate"`` /
+        ``"latest"``, which use only what was received before each state time (then the derivatives below are
+        backward differences too), so that ``qsam replay`` reproduces ``qsam run`` exactly.
     """
+    if align not in ALIGNS:
+        raise ValueError(f"align: {align!r}; expected one of {ALIGNS}")
+    causal = align != "interpolate"
     tmo = dict(TIMEOUTS, **(timeouts or {}))
-    grid, seg, rate, _base = _grid(log, rate_hz, max_rate_hz)
-    S = _Sampler(log, grid, tmo)
+    grid, seg, rate, base = _grid(log, rate_hz, max_rate_hz)
+    S = _Sampler(log, grid, tmo, align, base)
     n = len(grid)
     F: dict[str, StateField] = {}
     nan = np.full(n, np.nan)
@@ -250,8 +301,12 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
         a = log.streams["attitude"]
         th, ps, ph = np.asarray(a["pitch"], float), np.unwrap(np.asarray(a["yaw"], float)), np.asarray(a["roll"], float)
         if len(a) > 2:
-            qn = np.cos(ph) * np.gradient(th, a.t) + np.sin(ph) * np.cos(th) * np.gradient(ps, a.t)
-            v, st = _resample(a.t, qn, grid, tmo["attitude"])
+            if causal:  # backward differences: at each attitude sample, from the one before
+                dth, dps = (np.concatenate([[np.nan], np.diff(x) / np.diff(a.t)]) for x in (th, ps))
+            else:
+                dth, dps = np.gradient(th, a.t), np.gradient(ps, a.t)
+            qn = np.cos(ph) * dth + np.sin(ph) * np.cos(th) * dps
+            v, st = _resample(a.t, qn, grid, tmo["attitude"], align=align, strict=base != "attitude")
             put("q", v, "derived", f"{a.source} attitude differentiated: q = cos(phi) dtheta/dt + sin(phi) "
                 "cos(theta) dpsi/dt", st)
         else:
@@ -277,8 +332,8 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
             put("vd", -v, "measured", f"{S.name('climb')} climb rate (vd = -climb)", st)
         elif S.has("global_position", "alt"):
             v, st = S.get("global_position", "alt")
-            put("vd", -_gradient(grid, seg, v), "derived", f"{S.name('global_position')} altitude differentiated",
-                st)
+            put("vd", -_gradient(grid, seg, v, causal), "derived",
+                f"{S.name('global_position')} altitude differentiated", st)
         else:
             put("vd", nan, "missing", "no vertical speed in the log", allstale)
 
@@ -328,7 +383,7 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
             v, st = S.get("accel", f)
             put(k, v, "measured", f"{src} accelerometer {f[1]}", st)
     elif ok_air and F["theta"].source != "missing":
-        an = [_gradient(grid, seg, f.values) for f in vel]
+        an = [_gradient(grid, seg, f.values, causal) for f in vel]
         fb = _body_from_ned(phi, theta, psi, an[0], an[1], an[2] - G0)
         st = vel[0].stale | vel[1].stale | vel[2].stale | att_stale
         for k, v in zip(("fx", "fy", "fz"), fb, strict=True):

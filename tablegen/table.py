@@ -32,10 +32,12 @@ Example::
 
 from __future__ import annotations
 
+import bisect
 import hashlib
 import json
 import math
 import threading
+import time
 from bisect import bisect_right
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -67,6 +69,8 @@ METRIC_ALIASES = {"oaspl": "oaspl_db", "lf": "lf_db", "bvispl": "bvispl_db", "db
 #: Default bound of the point cache [bytes]: 64 MiB holds about 6,000 level spheres of 72 x 37 directions or
 #: about 150 harmonic spheres (72 x 37 x 40 float32).
 DEFAULT_CACHE_BYTES = 64 * 2**20
+#: Up to this many directions are indexed on Python floats (:meth:`Table.directions`).
+SMALL_DIRECTIONS = 16
 #: Reference pressure of the harmonic levels [Pa].
 P_REF = 20e-6
 #: Floor of a harmonic mean square before its logarithm is taken [Pa^2] (-246 dB: a harmonic that is exactly 0).
@@ -352,6 +356,7 @@ class Table:
         n_az, n_el = self.shape[3:]
         self._az_ext = np.append(az, az[0] + 2 * math.pi)
         self._n_az, self._n_el = n_az, n_el
+        self._az_list, self._el_list = self._az_ext.tolist(), np.asarray(self.elevation, float).tolist()
 
     def _dataset(self, name, key, shape):
         f = self._f
@@ -477,6 +482,30 @@ class Table:
         self._cache.put(key, a)
         return a
 
+    def preload(self, *, source: str = "total", metrics=("bvispl_db",), max_bytes: int | None = None) -> dict:
+        """Read every good grid point's harmonics (and the levels of ``metrics``) of ``source`` into the point
+        cache, in grid order, until ``max_bytes`` (default: the cache's bound) would be exceeded.
+
+        A live service calls it once at start-up so that a state entering a new grid cell does not wait for
+        eight sphere reads from the file (about 1 ms each). Returns ``{"points", "of", "bytes", "seconds"}``.
+        """
+        s = self._source(source)
+        ms = [self.metric_name(m) for m in metrics]
+        limit = self._cache.max_bytes if max_bytes is None else min(int(max_bytes), self._cache.max_bytes)
+        per = self._n_az * self._n_el * 4 * (self.n_harmonics + len(ms))  # float32 bytes per point
+        t0 = time.perf_counter()
+        good = [f for f, st in enumerate(self._status_flat) if st == STATUS_OK]
+        n = 0
+        for flat in good:
+            if self._cache.nbytes + per > limit:
+                break
+            self._slab("harmonics", s, None, flat)
+            for m in ms:
+                self._slab("levels", s, m, flat)
+            n += 1
+        return {"points": n, "of": len(good), "bytes": int(self._cache.nbytes),
+                "seconds": round(time.perf_counter() - t0, 3)}
+
     def point(self, i: int, j: int, k: int, metric: str = "oaspl_db", source: str = "total") -> np.ndarray:
         """The stored sphere (n_az, n_el) of one grid point [dB] (pole rows averaged over azimuth)."""
         m, s = self.metric_name(metric), self._source(source)
@@ -552,6 +581,8 @@ class Table:
         if el.size and (el.min() < -0.5 * math.pi - 1e-9 or el.max() > 0.5 * math.pi + 1e-9):
             bad = el[np.argmax(np.abs(el))]
             raise InputRangeError(f"elevation: {math.degrees(bad):.6g} deg; expected -90 to +90 deg")
+        if az.size <= SMALL_DIRECTIONS:
+            return self._directions_small(az.tolist(), el.tolist(), shape)
         a_ext, e_ax = self._az_ext, self.elevation
         a0 = a_ext[0]
         a = np.mod(az - a0, 2 * math.pi) + a0
@@ -565,6 +596,26 @@ class Table:
         index = np.stack([ia * n_el + ie, ia1 * n_el + ie, ia * n_el + ie + 1, ia1 * n_el + ie + 1], axis=1)
         weight = np.stack([(1 - ta) * (1 - te), ta * (1 - te), (1 - ta) * te, ta * te], axis=1)
         return SphereIndex(index.astype(np.intp), weight, shape)
+
+    def _directions_small(self, az, el, shape) -> SphereIndex:
+        """:meth:`directions` for a few directions on Python floats (the live path: one state, a few observers;
+        numpy's per-call overhead is 10x the arithmetic here). The same weights (tests/test_table.py)."""
+        a_ext, e_ax = self._az_list, self._el_list
+        n_az, n_el = self._n_az, self._n_el
+        a0, e_lo, e_hi = a_ext[0], e_ax[0], e_ax[-1]
+        index, weight = [], []
+        for x, y in zip(az, el, strict=True):
+            a = (x - a0) % (2 * math.pi) + a0
+            ia = min(max(bisect.bisect_right(a_ext, a) - 1, 0), n_az - 1)
+            ta = min(max((a - a_ext[ia]) / (a_ext[ia + 1] - a_ext[ia]), 0.0), 1.0)
+            ia1 = 0 if ia + 1 == n_az else ia + 1
+            e = min(max(y, e_lo), e_hi)
+            ie = min(max(bisect.bisect_right(e_ax, e) - 1, 0), n_el - 2)
+            te = min(max((e - e_ax[ie]) / (e_ax[ie + 1] - e_ax[ie]), 0.0), 1.0)
+            index.append((ia * n_el + ie, ia1 * n_el + ie, ia * n_el + ie + 1, ia1 * n_el + ie + 1))
+            weight.append(((1 - ta) * (1 - te), ta * (1 - te), (1 - ta) * te, ta * te))
+        return SphereIndex(np.array(index, dtype=np.intp).reshape(-1, 4), np.array(weight, float).reshape(-1, 4),
+                           shape)  # fmt: skip
 
     def _dirs(self, azimuth, elevation) -> SphereIndex:
         if isinstance(azimuth, SphereIndex):

@@ -67,8 +67,9 @@ stale_after_s = 0.5
 prometheus_port = {self.pport}
 """)
         self.replay_csv = tmp / "replay.csv"
+        # the daemon's default align = "extrapolate" is causal; the replay with the same rule gives its state
         p = qsam("replay", str(self.tlog), "--table", str(table), "--out", str(self.replay_csv), "--config",
-                 str(self.config), "--quiet")  # fmt: skip
+                 str(self.config), "--align", "extrapolate", "--quiet")  # fmt: skip
         assert p.returncode == 0, p.stderr
         self.packets = [pkt for _, pkt, _ in frame_packets(self.tlog.read_bytes(), Counters())]
         self.gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.gport}", dialect="ardupilotmega")
@@ -162,10 +163,13 @@ def test_live_mavlink_gives_the_replay_predictions_and_the_ground_station_messag
     STATUSTEXT of the BVI advisory."""
     live.send(live.packets, rate_hz=300)  # the log's 840 packets in 5 s of flight, sent in about 3 s
     rep = read_csv(live.replay_csv)
-    live.wait(lambda: len(live.preds) >= len(rep["t_s"]), 30, "every prediction")
+    fresh = [i for i, s in enumerate(rep["stale"]) if not s]  # the first ATTITUDE comes before any velocity
+    assert len(rep["t_s"]) - 2 <= len(fresh) < len(rep["t_s"])
+    live.wait(lambda: len(live.preds) >= len(fresh), 30, "every prediction")
     pred = {round(p["t"], 3): p for p in live.preds}
-    assert len(pred) == len(rep["t_s"])
-    for i, t in enumerate(rep["t_s"]):
+    assert len(pred) == len(fresh)
+    for i in fresh:
+        t = rep["t_s"][i]
         p = pred[round(t, 3)]
         assert abs(p["alpha_tpp_deg"] - rep["alpha_tpp_deg"][i]) < 2e-3 and abs(p["mu"] - rep["mu"][i]) < 2e-5
         for name, col in (("30 deg below ahead", "30_deg_below_ahead"), ("horizon ahead", "horizon_ahead")):
@@ -190,7 +194,12 @@ def test_inputs_gone_publish_stale_and_never_a_prediction(live):
     n = len(live.preds)
     time.sleep(0.3)
     assert len(live.preds) == n
-    assert 'qsam_stale_periods_total 1.0' in live.metrics()
+    # once per stale period: every status change is published, so the periods can be counted there (the
+    # first ATTITUDE of the log, before any velocity, was one; the sender stopping is the last)
+    seen = [x["status"] for x in live.status]
+    periods = sum(1 for a, b in zip(["waiting", *seen], seen, strict=False) if b == "stale" and a != "stale")
+    assert 1 <= periods <= 2
+    assert f"qsam_stale_periods_total {periods:.1f}" in live.metrics()
 
 
 def test_zenoh_state_in_predictions_out_and_recovery(live):

@@ -43,6 +43,18 @@ def _live(msgs, **kw):
     return live, out + live.flush()
 
 
+INPUTS = (("u", "u"), ("w", "w"), ("q", "q"), ("fx", "fx"), ("fz", "fz"), ("theta", "theta"), ("rho", "density"),
+          ("omega", "omega"), ("theta0", "theta0"), ("B1", "B1"))
+
+
+def _assert_same_state(samples, st, skip=0):
+    assert len(samples) == len(st)
+    np.testing.assert_allclose([s.t for s in samples], st.t, atol=1e-9)
+    for key, name in INPUTS:
+        np.testing.assert_allclose([s.inputs[key] for s in samples[skip:]], getattr(st, name)[skip:], rtol=1e-9,
+                                   atol=1e-9, err_msg=key)  # fmt: skip
+
+
 def test_live_state_of_a_replayed_log_equals_the_replay_state(tlog):
     """Issue: the live state of a replayed tlog equals the replay's, so that the predictions agree. The replay
     interpolates every input onto the attitude times; align = "interpolate" waits for the next samples."""
@@ -51,15 +63,62 @@ def test_live_state_of_a_replayed_log_equals_the_replay_state(tlog):
     from tablegen.aircraft import load_aircraft
 
     st = build_state(read_log(tlog), aircraft=load_aircraft())
-    live, samples = _live(_messages(tlog))
-    assert len(samples) == len(st)
-    np.testing.assert_allclose([s.t for s in samples], st.t, atol=1e-9)
-    for key, name in (("u", "u"), ("w", "w"), ("q", "q"), ("fx", "fx"), ("fz", "fz"), ("theta", "theta"),
-                      ("rho", "density"), ("omega", "omega"), ("theta0", "theta0"), ("B1", "B1")):  # fmt: skip
-        np.testing.assert_allclose([s.inputs[key] for s in samples], getattr(st, name), rtol=1e-9, atol=1e-9,
-                                   err_msg=key)
+    live, samples = _live(_messages(tlog), align="interpolate")
+    _assert_same_state(samples, st)
     assert not any(s.stale for s in samples)
     assert live.vehicle == (1, 1)
+
+
+def test_causal_live_state_equals_the_replay_with_the_same_align(tlog):
+    """align = "extrapolate" (the daemon's default) uses only what was received before each ATTITUDE, so
+    ``build_state(align="extrapolate")`` (``qsam replay --align extrapolate``) reproduces it; it follows the
+    10 Hz velocity along its last two samples, far closer to the interpolated state than a hold is."""
+    from service.state import build_state
+    from service.telemetry import read_log
+    from tablegen.aircraft import load_aircraft
+
+    log = read_log(tlog)
+    inter = build_state(log, aircraft=load_aircraft())
+    errors = {}
+    for align in ("extrapolate", "latest"):
+        st = build_state(log, aircraft=load_aircraft(), align=align)
+        _, samples = _live(_messages(tlog), align=align)
+        _assert_same_state(samples, st, skip=1)  # the first ATTITUDE comes before any other input: stale
+        assert samples[0].stale and not any(s.stale for s in samples[1:])
+        errors[align] = np.nanmax(np.abs(st.w - inter.w))
+    # during the pull-up w changes by ~3 m/s per second: a 0.1 s hold errs by ~0.3 m/s, the line by < 0.05
+    assert errors["latest"] > 0.1
+    assert errors["extrapolate"] < 0.05 and errors["extrapolate"] < errors["latest"] / 8
+
+
+def test_without_an_accelerometer_the_specific_force_is_derived_from_the_velocity(tlog, tmp_path):
+    """The replay's fallback, live: no IMU in the link -> the ground velocity differentiated (backward), minus
+    gravity, in body axes; the same numbers as the replay's causal state of the same (filtered) log, and
+    close to the measured specific force (about (g sin theta, -g cos theta) in the climb)."""
+    from service.state import build_state
+    from service.telemetry import read_log
+    from tablegen.aircraft import load_aircraft
+
+    # the same tlog without its HIGHRES_IMU (id 105) records: 8-byte time + one MAVLink 2 packet per record
+    raw, kept, pos = tlog.read_bytes(), [], 0
+    while pos < len(raw):
+        assert raw[pos + 8] == 0xFD  # tablegen simulate writes MAVLink 2, unsigned
+        end = pos + 8 + 12 + raw[pos + 9]
+        if int.from_bytes(raw[pos + 15:pos + 18], "little") != 105:
+            kept.append(raw[pos:end])
+        pos = end
+    noimu = tmp_path / "noimu.tlog"
+    noimu.write_bytes(b"".join(kept))
+    msgs = _messages(noimu)
+    assert msgs and not any(m.get_type() == "HIGHRES_IMU" for m in msgs)
+    st = build_state(read_log(noimu), aircraft=load_aircraft(), align="extrapolate")
+    assert st.source("fx") == "derived"
+    _, samples = _live(msgs, align="extrapolate")
+    _assert_same_state(samples, st, skip=2)
+    measured = build_state(read_log(tlog), aircraft=load_aircraft())
+    good = np.isfinite(st.fz)
+    assert good[2:].all()
+    assert np.max(np.abs(st.fz[good] - measured.fz[good])) < 1.0  # m/s^2, of about 9.8
 
 
 def test_latest_mode_holds_inputs_without_waiting(tlog):

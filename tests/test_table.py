@@ -188,6 +188,24 @@ def test_full_sphere_and_precomputed_directions_agree(table):
     np.testing.assert_allclose(r.values, level(0.14, 1.0, 0.0032, [10.0, 123.0], [-45.0, 12.5], "lf_db"), atol=5e-5)
 
 
+def test_a_few_directions_are_indexed_like_many(table):
+    """The live path's pure-Python indexing of a few directions (``SMALL_DIRECTIONS``) gives the vectorised
+    path's indices and weights: random directions, the wrap at 360 deg, the poles, the grid's own nodes."""
+    from tablegen.table import SMALL_DIRECTIONS
+
+    rng = np.random.default_rng(3)
+    az = np.concatenate([rng.uniform(-400.0, 800.0, 40), [0.0, 350.0, 355.0, 360.0, -5.0, 15.0, 90.0, 180.0]])
+    el = np.concatenate([rng.uniform(-90.0, 90.0, 40), [-90.0, 90.0, 0.0, -75.0, 89.99, -89.99, 45.0, 30.0]])
+    az, el = np.radians(az), np.radians(el)
+    many = table.directions(az, el)  # 48 > SMALL_DIRECTIONS: the numpy path
+    assert az.size > SMALL_DIRECTIONS
+    for k in range(0, az.size, 2):
+        few = table.directions(az[k:k + 2], el[k:k + 2])
+        np.testing.assert_array_equal(few.index, many.index[k:k + 2])
+        np.testing.assert_allclose(few.weight, many.weight[k:k + 2], rtol=0, atol=1e-12)
+    assert table.directions(0.3, -0.2).shape == ()
+
+
 def test_azimuth_is_periodic(table):
     """Between the last azimuth (350 deg) and 360 = 0 deg the reader interpolates toward the first azimuth."""
     state = (0.14, math.radians(2.0), 0.0035)

@@ -30,5 +30,11 @@ class Ring:
                 return None
             return self._q.popleft() if self._q else None
 
+    def drain(self, max_items: int) -> list:
+        """Up to ``max_items`` of the oldest items, without waiting (a burst for the work thread)."""
+        with self._cond:
+            n = min(max_items, len(self._q))
+            return [self._q.popleft() for _ in range(n)]
+
     def __len__(self) -> int:
         return len(self._q)

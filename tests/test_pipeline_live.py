@@ -1,0 +1,98 @@
+"""``Pipeline.step_many`` (a burst of live samples, vectorised) gives what ``Pipeline.step`` gives one sample at a
+time: the daemon may take either path depending on how far it is behind, so they must not differ."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.conftest import REPO
+from tests.test_replay import CONFIG
+
+pytest.importorskip("pymavlink")
+
+GROUND = """
+[reference]
+latitude_deg = 38.99
+longitude_deg = -76.94
+altitude_m = 0.0
+
+[[observers]]
+name = "mic ahead"
+kind = "ground"
+ned_m = [600.0, 0.0, -1.2]
+bvispl_on_db = 60.0
+
+[propagation]
+ground = "hard"
+ground_altitude_m = 0.0
+"""
+
+
+@pytest.fixture(scope="module")
+def samples(tmp_path_factory):
+    from service.live import LiveState
+    from service.telemetry._common import Counters
+    from service.telemetry.tlog import _decode_all
+
+    out = tmp_path_factory.mktemp("burst") / "cc.tlog"
+    p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
+                        str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(out)],
+                       capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    live = LiveState(align="extrapolate")
+    got = []
+    for m in _decode_all(out.read_bytes(), Counters()):
+        got += live.add_message(m)
+    return [s for s in got if not s.stale]
+
+
+def _pipeline(table_path, tmp_path):
+    from service.config import load_service_config
+    from service.pipeline import Pipeline
+    from tablegen.table import open_table
+
+    cfg = tmp_path / "service.toml"
+    cfg.write_text(CONFIG.replace("[propagation]\nabsorption = true\n", "") + GROUND)
+    table = open_table(table_path)
+    return table, Pipeline(table, load_service_config(str(cfg)))
+
+
+def test_a_burst_gives_the_predictions_of_one_sample_at_a_time(replay_table, samples, tmp_path):
+    """The cyclic pull-up's live samples (two directions, one ground microphone with its ground image and an
+    advisory threshold it crosses), once through ``step`` and once in bursts of 1 to 40 through ``step_many``:
+    the same Q-SAM state, levels and advisory events."""
+    t1, one = _pipeline(replay_table, tmp_path)
+    t2, many = _pipeline(replay_table, tmp_path)
+    try:
+        ref = [one.step(s.t, **s.inputs) for s in samples]
+        rng = np.random.default_rng(7)
+        got, i = [], 0
+        while i < len(samples):
+            k = int(rng.integers(1, 41))
+            got += many.step_many([(s.t, s.inputs) for s in samples[i:i + k]])
+            i += k
+    finally:
+        t1.close()
+        t2.close()
+    assert len(got) == len(ref) == len(samples) > 100
+    with_levels = 0
+    for a, b in zip(ref, got, strict=True):
+        assert a.keys() == b.keys()
+        for key in ("t", "mu", "alpha_tpp", "ct", "theta0", "B1", "a1"):
+            assert b[key] == pytest.approx(a[key], rel=1e-7, abs=1e-9), key
+        assert (a["outside_model"], a["outside_envelope"], a.get("advisory")) == \
+            (b["outside_model"], b["outside_envelope"], b.get("advisory"))
+        assert a["levels"].keys() == b["levels"].keys()
+        for name, lv in a["levels"].items():
+            for m, v in lv.items():
+                assert math.isfinite(v) and b["levels"][name][m] == pytest.approx(v, abs=1e-4), (name, m)
+        with_levels += bool(a["levels"])
+        assert [(e.kind, e.observer, e.time) for e in a["events"]] == \
+            [(e.kind, e.observer, e.time) for e in b["events"]]
+    assert with_levels > 100
+    assert any(a["events"] for a in ref)  # the ground microphone's advisory is raised in the pull-up
