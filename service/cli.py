@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import re
 import sys
 import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from service.outputs.csv_sink import column_name  # noqa: F401  (the CSV's column prefixes, used by bench/)
 from tablegen.errors import UserError
 
 
@@ -110,11 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
-
-
-def column_name(observer: str) -> str:
-    """An observer's name as a CSV column prefix: lower case, [a-z0-9_]."""
-    return re.sub(r"[^a-z0-9]+", "_", observer.lower()).strip("_") or "observer"
 
 
 def _check_output(name: str, path, suffix: str | None = None) -> None:
@@ -243,43 +238,29 @@ def run_demo(args) -> int:
 
 
 def write_predictions(path, state, pred, realtime: bool = False) -> int:
-    """The predictions CSV (one row per sample; columns documented in docs/service.md)."""
+    """The predictions CSV (one row per sample; columns of service/outputs/csv_sink.py, docs/service.md)."""
+    from service.outputs.csv_sink import header, row
     from service.qsam import describe_reasons
 
-    names = [column_name(o) for o in pred.observers]
-    head = ["t_s", "airspeed_m_s", "flight_path_deg", "pitch_deg", "q_deg_s", "mu", "alpha_tpp_deg", "ct",
-            "theta0_deg", "B1_deg", "a1_deg", "stale", "outside_model", "outside_envelope",
-            "outside_reason"]  # fmt: skip
-    for n in names:
-        head += [f"{n}_{m}" for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba", "azimuth_deg", "elevation_deg",
-                                      "distance_m", "t_heard_s")]  # fmt: skip
-    head.append("advisory")
-
-    def f(x, scale=1.0, nd=4):
-        x = float(x)
-        return "" if not math.isfinite(x) else f"{x * scale:.{nd}f}"
-
-    deg = 180.0 / math.pi
     start = time.perf_counter()
+    k = len(pred.observers)
     with open(path, "w", newline="") as fh:
         wr = csv.writer(fh)
-        wr.writerow(head)
+        wr.writerow(header(pred.observers))
         for i in range(len(pred)):
             if realtime:
                 lag = (pred.t[i] - pred.t[0]) - (time.perf_counter() - start)
                 if lag > 0:
                     time.sleep(lag)
-            row = [f(pred.t[i], 1, 3), f(state.airspeed[i], 1, 3), f(state.flight_path[i], deg, 3),
-                   f(state.theta[i], deg, 3), f(state.q[i], deg, 3), f(pred.mu[i], 1, 5), f(pred.alpha_tpp[i], deg, 3),
-                   f(pred.ct[i], 1, 6), f(pred.theta0[i], deg, 3), f(pred.B1[i], deg, 3), f(pred.a1[i], deg, 3),
-                   int(pred.stale[i]), int(pred.outside_model[i]), int(pred.outside_envelope[i]),
-                   describe_reasons(int(pred.outside_reason[i])) if pred.outside_model[i] else ""]  # fmt: skip
-            for j in range(len(names)):
-                row += [f(pred.levels[m][i, j], 1, 2) for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")]
-                row += [f(pred.azimuth[i, j], deg, 2), f(pred.elevation[i, j], deg, 2), f(pred.distance[i, j], 1, 1),
-                        f(pred.t_heard[i, j], 1, 3)]  # fmt: skip
-            row.append(pred.advisory[i])
-            wr.writerow(row)
+            obs = [(pred.levels["oaspl_db"][i, j], pred.levels["lf_db"][i, j], pred.levels["bvispl_db"][i, j],
+                    pred.levels["oaspl_dba"][i, j], pred.azimuth[i, j], pred.elevation[i, j], pred.distance[i, j],
+                    pred.t_heard[i, j]) for j in range(k)]  # fmt: skip
+            wr.writerow(row(t=pred.t[i], airspeed=state.airspeed[i], flight_path=state.flight_path[i],
+                            pitch=state.theta[i], q=state.q[i], mu=pred.mu[i], alpha_tpp=pred.alpha_tpp[i],
+                            ct=pred.ct[i], theta0=pred.theta0[i], B1=pred.B1[i], a1=pred.a1[i], stale=pred.stale[i],
+                            outside_model=pred.outside_model[i], outside_envelope=pred.outside_envelope[i],
+                            outside_reason=describe_reasons(int(pred.outside_reason[i])), observers=obs,
+                            advisory=pred.advisory[i]))  # fmt: skip
     return len(pred)
 
 

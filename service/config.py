@@ -25,7 +25,7 @@ from service.propagation import GROUND_MODELS, PropagationOptions
 from service.state import ALIGNS
 from tablegen.errors import ConfigError
 
-SINKS = ("zenoh", "mavlink", "csv", "hdf5")
+SINKS = ("zenoh", "mavlink", "csv")
 LOG_LEVELS = ("debug", "info", "warning", "error")
 
 

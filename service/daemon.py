@@ -76,7 +76,7 @@ class Daemon:
         self.health.ring = self.ring
         self.stop_event = threading.Event()
         self.table = self.pipe = self.live = None
-        self.mav_in = self.mav_conn = self.gcs = self.gcs_conn = self.zenoh = None
+        self.mav_in = self.mav_conn = self.gcs = self.gcs_conn = self.zenoh = self.csv = None
         self.status = "waiting"
         self.last_input = time.monotonic()
         self.latest = None  # (output dict, sample) of the latest prediction
@@ -140,6 +140,10 @@ class Daemon:
             from service.outputs.zenoh_link import ZenohLink
 
             self.zenoh = ZenohLink(cfg.zenoh, self.ring, self.health)
+        if "csv" in cfg.sinks:
+            from service.outputs.csv_sink import CsvSink
+
+            self.csv = CsvSink(cfg.csv_path, self.pipe.names, cfg.output_rate_hz)
         if cfg.health.prometheus_port:
             self.prometheus_port = self.health.serve_prometheus(cfg.health.prometheus_port)
 
@@ -174,6 +178,8 @@ class Daemon:
             if now >= next_status:
                 next_status = now + STATUS_PERIOD_S
                 self._publish_status()
+                if self.csv is not None:
+                    self.csv.flush()
             if self.zenoh is not None and now >= next_sphere:
                 next_sphere = now + sphere_dt
                 self._publish_sphere()
@@ -236,6 +242,8 @@ class Daemon:
             with self.health.lock:
                 self.health.stale_samples += 1
             self._set_status("stale", "stale input: " + ", ".join(sample.stale_fields))
+            if self.csv is not None:
+                self._record(self.pipe.state_only(sample.t, **sample.inputs), sample, stale=True)
             return
         self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link)
 
@@ -245,6 +253,8 @@ class Daemon:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
+        if self.csv is not None:
+            self._record(out, sample, stale=False)
         for ev in out["events"]:
             with self.health.lock:
                 self.health.advisories += 1
@@ -259,6 +269,25 @@ class Daemon:
                                                        "active": pred["advisory"]}).encode())  # fmt: skip
         if self.status != "ok":
             self._set_status("ok", "predicting")
+
+    def _record(self, o, sample, stale: bool) -> None:
+        """One row of the ``csv`` sink (service/outputs/csv_sink.py): a prediction, or a stale sample's state."""
+        from service.outputs.csv_sink import row
+
+        nan = math.nan
+        ins, ex = sample.inputs, sample.extra
+        lv, geo = o.get("levels", {}), o.get("geometry", {})
+        obs = []
+        for name in self.pipe.names:
+            a = lv.get(name, {})
+            obs.append((a.get("oaspl_db", nan), a.get("lf_db", nan), a.get("bvispl_db", nan), a.get("oaspl_dba", nan),
+                        *geo.get(name, (nan, nan, nan, nan))))  # fmt: skip
+        self.csv.write(sample.t, row(
+            t=sample.t, airspeed=ex.get("airspeed"), flight_path=ex.get("flight_path"), pitch=ins.get("theta"),
+            q=ins.get("q"), mu=o.get("mu"), alpha_tpp=o.get("alpha_tpp"), ct=o.get("ct"), theta0=o.get("theta0"),
+            B1=o.get("B1"), a1=o.get("a1"), stale=stale, outside_model=o.get("outside_model", False),
+            outside_envelope=o.get("outside_envelope", False), outside_reason=o.get("outside_reason", ""),
+            observers=obs, advisory=o.get("advisory", " | ".join(self.pipe.active_advisories()))))  # fmt: skip
 
     def _set_status(self, status: str, why: str) -> None:
         if status == self.status:
@@ -327,6 +356,9 @@ class Daemon:
                 except OSError:
                     pass
         self.health.close()
+        if self.csv is not None:
+            self.csv.close()
+            log("csv_closed", path=str(self.csv.path), rows=self.csv.rows)
         if self.table is not None:
             self.table.close()
             self.table = None

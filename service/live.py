@@ -460,8 +460,13 @@ class LiveState:
         inputs = {"rho": rho, "u": u, "w": w, "q": q, "fx": fx, "fz": fz, "theta": theta, "omega": omega,
                   "theta0": controls.get("theta0"), "B1": controls.get("B1"), "heading": heading, "roll": roll,
                   "track": track, "position": position}
-        airspeed = math.sqrt((vn - wn) ** 2 + (ve - we) ** 2 + (vd - wd) ** 2) if vel is not None else nan
-        return LiveSample(t, bool(bad), inputs, {"airspeed": airspeed, "phi": phi, "psi": psi}, bad)
+        if vel is not None:
+            airspeed = math.sqrt((vn - wn) ** 2 + (ve - we) ** 2 + (vd - wd) ** 2)
+            flight_path = math.atan2(-(vd - wd), math.hypot(vn - wn, ve - we))
+        else:
+            airspeed = flight_path = nan
+        extra = {"airspeed": airspeed, "flight_path": flight_path, "phi": phi, "psi": psi}
+        return LiveSample(t, bool(bad), inputs, extra, bad)
 
     def _density(self, get, S):
         if "pressure" in S and S["pressure"].has("pressure"):
@@ -543,4 +548,7 @@ def sample_from_json(obj, *, aircraft=None) -> LiveSample:
     bad = tuple(k for k in REQUIRED if not math.isfinite(vals[k]))
     if stale_flag:
         bad = bad or ("stale",)
-    return LiveSample(vals["t"], bool(bad), inputs, {"airspeed": math.hypot(vals["u"], vals["w"])}, bad)
+    # wings level, no sideslip: the flight path is the pitch attitude minus the angle of attack
+    extra = {"airspeed": math.hypot(vals["u"], vals["w"]),
+             "flight_path": vals["theta"] - math.atan2(vals["w"], vals["u"])}
+    return LiveSample(vals["t"], bool(bad), inputs, extra, bad)

@@ -276,7 +276,7 @@ def observer_geometry_one(observers, *, pitch, tpp_tilt, b1=0.0, heading=0.0, ro
              _mul(_mul(_r1s(roll), _r2s(pitch)), _r3s(heading)))  # fmt: skip
     trk = float(heading if track is None else track)
     k = len(observers)
-    out = np.full((6, 1, k), np.nan)
+    out = np.full((7, 1, k), np.nan)  # az, el, distance, image az, el, distance, path length
     ground = np.zeros(k, dtype=bool)
     pos = None if position is None else [float(x) for x in np.asarray(position, float).ravel()[:3]]
     vel = None
@@ -288,13 +288,16 @@ def observer_geometry_one(observers, *, pitch, tpp_tilt, b1=0.0, heading=0.0, ro
             d = (math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), -math.sin(e))
             az, el, _ = _sphere1(c, d)
             out[0:3, 0, j] = az, el, (default_distance if ob.distance is None else ob.distance)
+            out[6, 0, j] = out[2, 0, j]
         else:
             ground[j] = True
             if pos is None:
                 continue
-            out[0:3, 0, j] = _sphere1(c, _comoving1((ob.north - pos[0], ob.east - pos[1], ob.down - pos[2]), vel,
-                                                    speed_of_sound))  # fmt: skip
+            r = (ob.north - pos[0], ob.east - pos[1], ob.down - pos[2])
+            out[0:3, 0, j] = _sphere1(c, _comoving1(r, vel, speed_of_sound))
+            out[6, 0, j] = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
             if ground_down is not None:
                 image = (ob.north - pos[0], ob.east - pos[1], 2.0 * ground_down - ob.down - pos[2])
                 out[3:6, 0, j] = _sphere1(c, _comoving1(image, vel, speed_of_sound))
-    return ObserverGeometry(tuple(o.name for o in observers), ground, out[0], out[1], out[2], out[3], out[4], out[5])
+    return ObserverGeometry(tuple(o.name for o in observers), ground, out[0], out[1], out[2], out[3], out[4], out[5],
+                            out[6])

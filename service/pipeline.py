@@ -151,6 +151,14 @@ class Pipeline:
                 events.append(ev)
         return events
 
+    def _geometry_rows(self, t, geo, i) -> dict:
+        """Per observer (azimuth, elevation [rad], distance [m], time heard [s], NaN for directions) at sample i."""
+        c = self.config.propagation.speed_of_sound
+        path = geo.distance if geo.path_distance is None else geo.path_distance
+        return {name: (float(geo.azimuth[i, j]), float(geo.elevation[i, j]), float(geo.distance[i, j]),
+                       float(t) + float(path[i, j]) / c if geo.ground[j] else math.nan)
+                for j, name in enumerate(self.names)}  # fmt: skip
+
     def active_advisories(self) -> list[str]:
         return [s.message for s in self._adv.values() if s.active]
 
@@ -227,13 +235,9 @@ class Pipeline:
     # ------------------------------------------------------------------ one sample (live)
     def step(self, t, *, rho, u, w, q, fx, fz, theta, omega=None, theta0=None, B1=None, heading=0.0, roll=0.0,
              track=None, position=None):
-        """One live prediction: a dict with the Q-SAM state, flags, per-observer levels and advisory events."""
-        tp = map_sample(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1,
-                        previous=self._last)  # fmt: skip
-        out = {"t": float(t), "mu": tp.mu, "alpha_tpp": tp.alpha_tpp, "ct": tp.ct, "theta0": tp.theta0,
-               "B1": tp.B1, "a1": tp.a1, "outside_model": bool(tp.outside_model),
-               "outside_reason": describe_reasons(int(tp.outside_reason)), "outside_envelope": False,
-               "levels": {}, "events": []}  # fmt: skip
+        """One live prediction: a dict with the Q-SAM state, flags, per-observer ``levels``, ``geometry``
+        (:meth:`_geometry_rows`) and advisory ``events`` (levels and geometry empty outside the model)."""
+        tp, out = self._map(t, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1)
         if not (math.isfinite(tp.mu) and math.isfinite(tp.alpha_tpp) and math.isfinite(tp.ct) and tp.ct > 0):
             return out
         self._last = tp
@@ -246,6 +250,7 @@ class Pipeline:
                                     velocity=_body_to_ned(u, w, theta, heading, roll),
                                     speed_of_sound=self.config.propagation.speed_of_sound)  # fmt: skip
         met, outside = self._levels_at(tp.mu, tp.alpha_tpp, tp.ct, geo, 0)
+        out["geometry"] = self._geometry_rows(t, geo, 0)
         out["outside_envelope"] = outside
         out["levels"] = {name: {m: float(getattr(met, m)[j]) for m in LEVELS} for j, name in enumerate(self.names)}
         if not outside:
@@ -253,6 +258,20 @@ class Pipeline:
         out["advisory"] = " | ".join(self.active_advisories())
         return out
 
+
+    def _map(self, t, *, rho, u, w, q, fx, fz, omega=None, theta0=None, B1=None):
+        tp = map_sample(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1,
+                        previous=self._last)  # fmt: skip
+        out = {"t": float(t), "mu": tp.mu, "alpha_tpp": tp.alpha_tpp, "ct": tp.ct, "theta0": tp.theta0,
+               "B1": tp.B1, "a1": tp.a1, "outside_model": bool(tp.outside_model),
+               "outside_reason": describe_reasons(int(tp.outside_reason)), "outside_envelope": False,
+               "levels": {}, "geometry": {}, "events": []}  # fmt: skip
+        return tp, out
+
+    def state_only(self, t, *, rho, u, w, q, fx, fz, theta=None, omega=None, theta0=None, B1=None, **_geometry):
+        """The Q-SAM state of a sample that gets no prediction (a stale one, for the record): :meth:`step`'s
+        dict with empty levels; advisories and the solver's warm start are left as they are."""
+        return self._map(t, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1)[1]
 
     # ------------------------------------------------------------------ a burst of samples (live, behind)
     def step_many(self, samples) -> list[dict]:
@@ -330,7 +349,7 @@ class Pipeline:
                    "theta0": float(tp.theta0[i]), "B1": float(tp.B1[i]), "a1": float(tp.a1[i]),
                    "outside_model": bool(tp.outside_model[i]),
                    "outside_reason": describe_reasons(int(tp.outside_reason[i])), "outside_envelope": False,
-                   "levels": {}, "events": []}  # fmt: skip
+                   "levels": {}, "geometry": {}, "events": []}  # fmt: skip
             outs.append(out)
             if not good[i]:
                 continue
@@ -338,6 +357,7 @@ class Pipeline:
             if not valid[i]:
                 continue
             out["outside_envelope"] = bool(outside_env[i])
+            out["geometry"] = self._geometry_rows(t[i], geo, i)
             out["levels"] = {name: {m: float(mets[m][i, j]) for m in LEVELS} for j, name in enumerate(self.names)}
             if not outside_env[i]:
                 out["events"] = self._advise(float(t[i]), float(tp.mu[i]), float(tp.alpha_tpp[i]), float(tp.ct[i]),

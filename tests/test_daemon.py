@@ -16,6 +16,7 @@ import threading
 import time
 import urllib.request
 
+import numpy as np
 import pytest
 
 from tests.conftest import REPO
@@ -52,9 +53,12 @@ class Live:
                            capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
         assert p.returncode == 0, p.stderr
         self.config = tmp / "service.toml"
+        self.csv = tmp / "live.csv"
         self.config.write_text(CONFIG + f"""
 [output]
-sinks = ["zenoh", "mavlink"]
+sinks = ["zenoh", "mavlink", "csv"]
+csv = "{self.csv}"
+rate_hz = 100.0
 
 [zenoh]
 listen = ["tcp/127.0.0.1:{self.zport}"]
@@ -176,6 +180,19 @@ def test_live_mavlink_gives_the_replay_predictions_and_the_ground_station_messag
             for m in ("oaspl_db", "bvispl_db", "lf_db", "oaspl_dba"):
                 assert abs(p["observers"][name][m] - rep[f"{col}_{m}"][i]) < 0.011, (t, name, m)
         assert p["advisory"] == rep["advisory"][i]
+    # the csv sink (rate_hz 100 > the 50 Hz state) records every sample, the stale first one too, as the replay
+    live.wait(lambda: live.csv.exists() and len(read_csv(live.csv)["t_s"]) == len(rep["t_s"]), 5, "the CSV rows")
+    rec = read_csv(live.csv)
+    assert list(rec) == list(rep)  # the same columns
+    np.testing.assert_array_equal(rec["stale"], rep["stale"])
+    assert rec["advisory"] == rep["advisory"]
+    for col in rep:
+        if col.endswith(("_db", "_dba")):
+            np.testing.assert_allclose(rec[col], rep[col], atol=0.011, err_msg=col)
+        elif col.endswith(("_azimuth_deg", "_elevation_deg", "_distance_m", "_t_heard_s")):  # none when stale
+            np.testing.assert_allclose(rec[col][fresh], rep[col][fresh], rtol=1e-4, atol=2e-3, err_msg=col)
+        elif col not in ("advisory", "outside_reason"):
+            np.testing.assert_allclose(rec[col], rep[col], rtol=1e-4, atol=2e-3, err_msg=col)
     live.wait(lambda: any(m.get_type() == "STATUSTEXT" for m in live.gcs_msgs), 5, "the STATUSTEXT")
     hb = [m for m in live.gcs_msgs if m.get_type() == "HEARTBEAT"]
     assert hb and all((m.type, m.autopilot, m.get_srcSystem(), m.get_srcComponent()) == (18, 8, 1, 191) for m in hb)

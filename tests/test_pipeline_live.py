@@ -91,6 +91,8 @@ def test_a_burst_gives_the_predictions_of_one_sample_at_a_time(replay_table, sam
         for name, lv in a["levels"].items():
             for m, v in lv.items():
                 assert math.isfinite(v) and b["levels"][name][m] == pytest.approx(v, abs=1e-4), (name, m)
+        for name, geo in a["geometry"].items():
+            np.testing.assert_allclose(b["geometry"][name], geo, rtol=1e-9, atol=1e-9, err_msg=name)
         with_levels += bool(a["levels"])
         assert [(e.kind, e.observer, e.time) for e in a["events"]] == \
             [(e.kind, e.observer, e.time) for e in b["events"]]

@@ -1,0 +1,109 @@
+"""The predictions CSV: one layout for ``qsam replay --out`` and the live daemon's ``csv`` sink (docs/service.md).
+
+Columns (:func:`header`): ``t_s, airspeed_m_s, flight_path_deg, pitch_deg, q_deg_s, mu, alpha_tpp_deg, ct,
+theta0_deg, B1_deg, a1_deg, stale, outside_model, outside_envelope, outside_reason``, then per observer (its
+name as a column prefix, :func:`column_name`) ``oaspl_db, lf_db, bvispl_db, oaspl_dba, azimuth_deg,
+elevation_deg, distance_m, t_heard_s``, then ``advisory``. Empty cells are not-a-number.
+
+:class:`CsvSink` records the live predictions at most at ``[output] rate_hz`` rows per second (stale samples as
+rows with ``stale = 1``, their Q-SAM state where computable and no levels, as the replay writes them; the live
+sink leaves their observer geometry empty too). A file that exists with the same header is
+appended to (a restarted daemon loses nothing); one with another header is refused at start-up.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+
+DEG = 180.0 / math.pi
+STATE_COLUMNS = ("t_s", "airspeed_m_s", "flight_path_deg", "pitch_deg", "q_deg_s", "mu", "alpha_tpp_deg", "ct",
+                 "theta0_deg", "B1_deg", "a1_deg", "stale", "outside_model", "outside_envelope", "outside_reason")
+OBSERVER_COLUMNS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba", "azimuth_deg", "elevation_deg", "distance_m",
+                    "t_heard_s")
+
+
+def column_name(observer: str) -> str:
+    """An observer's name as a CSV column prefix: lower case, [a-z0-9_]."""
+    return re.sub(r"[^a-z0-9]+", "_", observer.lower()).strip("_") or "observer"
+
+
+def header(observers) -> list[str]:
+    head = list(STATE_COLUMNS)
+    for n in observers:
+        head += [f"{column_name(n)}_{m}" for m in OBSERVER_COLUMNS]
+    head.append("advisory")
+    return head
+
+
+def cell(x, scale=1.0, nd=4) -> str:
+    """A number as a CSV cell: ``nd`` decimals, empty when not finite or None."""
+    if x is None:
+        return ""
+    x = float(x)
+    return "" if not math.isfinite(x) else f"{x * scale:.{nd}f}"
+
+
+def row(*, t, airspeed, flight_path, pitch, q, mu, alpha_tpp, ct, theta0, B1, a1, stale, outside_model,
+        outside_envelope, outside_reason, observers, advisory) -> list:
+    """One row (SI in, the CSV's units out); ``observers`` a sequence of per-observer tuples
+    ``(oaspl_db, lf_db, bvispl_db, oaspl_dba, azimuth [rad], elevation [rad], distance [m], t_heard [s])``."""
+    out = [cell(t, 1, 3), cell(airspeed, 1, 3), cell(flight_path, DEG, 3), cell(pitch, DEG, 3), cell(q, DEG, 3),
+           cell(mu, 1, 5), cell(alpha_tpp, DEG, 3), cell(ct, 1, 6), cell(theta0, DEG, 3), cell(B1, DEG, 3),
+           cell(a1, DEG, 3), int(bool(stale)), int(bool(outside_model)), int(bool(outside_envelope)),
+           outside_reason if outside_model else ""]  # fmt: skip
+    for oa, lf, bv, dba, az, el, dist, heard in observers:
+        out += [cell(oa, 1, 2), cell(lf, 1, 2), cell(bv, 1, 2), cell(dba, 1, 2), cell(az, DEG, 2), cell(el, DEG, 2),
+                cell(dist, 1, 1), cell(heard, 1, 3)]  # fmt: skip
+    out.append(advisory)
+    return out
+
+
+class CsvSink:
+    """The live ``csv`` sink (module docstring); ``write`` is called from the work thread only."""
+
+    def __init__(self, path, observers, rate_hz: float):
+        from tablegen.errors import InputRangeError
+
+        self.path = Path(path)
+        self.observers = tuple(observers)
+        self.min_dt = 1.0 / rate_hz
+        self.rows = 0
+        self._last_t = -math.inf
+        head = header(self.observers)
+        if self.path.is_dir() or not self.path.parent.is_dir():
+            raise InputRangeError(f"output.csv: {str(self.path)!r} is not a file in an existing directory")
+        existing = None
+        if self.path.exists() and self.path.stat().st_size > 0:
+            with open(self.path, newline="") as fh:
+                existing = next(csv.reader(fh), None)
+            if existing != head:
+                raise InputRangeError(f"output.csv: {str(self.path)!r} exists with other columns (another "
+                                      "observer list?); expected a new file or one this configuration wrote")
+        try:
+            self._fh = open(self.path, "a", newline="")
+        except OSError as exc:
+            raise InputRangeError(f"output.csv: cannot write {str(self.path)!r}: {exc.strerror}") from None
+        self._csv = csv.writer(self._fh)
+        if existing is None:
+            self._csv.writerow(head)
+            self._fh.flush()
+
+    def write(self, t: float, values: list) -> bool:
+        """Record one row (a :func:`row`) unless one was recorded less than ``1 / rate_hz`` before."""
+        if t - self._last_t < self.min_dt - 1e-9 and t >= self._last_t:
+            return False
+        self._last_t = t
+        self._csv.writerow(values)
+        self.rows += 1
+        return True
+
+    def flush(self) -> None:
+        self._fh.flush()
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self._fh.flush()
+            self._fh.close()
