@@ -106,6 +106,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--table", required=True)
     ap.add_argument("--pings", type=int, default=500)
+    ap.add_argument("--ping-gap-ms", type=float, default=2.0,
+                    help="pause between two zenoh states of the latency run [ms] (20 = the 50 Hz of a flight)")
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
@@ -182,7 +184,7 @@ def main(argv=None):
             pub.put(json.dumps({"t": t, **state}).encode())
             if ev.wait(1.0):
                 lat.append(time.perf_counter() - t0)
-            time.sleep(0.002)
+            time.sleep(args.ping_gap_ms * 1e-3)
         res["zenoh_state_to_prediction_round_trip"] = pct(lat)
         res["zenoh_daemon_internal"] = health()["latency_by_link"].get("zenoh")
         # MAVLink/UDP at the flight's own rate

@@ -210,7 +210,7 @@ class Daemon:
         kind, recv, payload = item
         self.last_input_perf = recv
         if kind == "mavlink":
-            return [(s, recv) for s in self.live.add_message(payload)]
+            return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg)]
         try:
             obj = json.loads(payload)
             sample = sample_from_json(obj, aircraft=self.pipe.aircraft)

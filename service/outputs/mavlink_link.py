@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import threading
 import time
 
@@ -60,33 +61,64 @@ def connect(url: str, source_system: int = 1):
 
 
 class MavlinkInput:
-    """A receive thread on one link (module docstring)."""
+    """A receive thread on one link (module docstring).
+
+    The thread only reads: each read (a datagram, or what a stream link had) goes into the work ring as
+    ``("mavlink", receive time, bytes)``, and the work thread decodes it with :meth:`decode`. Parsing in the
+    receive thread made a state wait for the interpreter lock while the same instant's other packets were
+    parsed (pymavlink's parser is pure Python, about 50 us per packet); now the packet that completes a state
+    is decoded just before it is predicted, and the receive time is the read's.
+    """
+
+    #: Largest read from a stream link [bytes] (a datagram is read whole).
+    READ_BYTES = 4096
 
     def __init__(self, conn, ring, health, name: str = "mavlink"):
         self.conn, self.ring, self.health, self.name = conn, ring, health, name
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, name=f"rx-{name}", daemon=True)
+        mu = mavutil()
+        self.mavlink = mu.mavlink
+        self.parser = mu.mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
 
     def start(self):
         self.thread.start()
         return self
 
     def _run(self):
+        conn = self.conn
         while not self._stop.is_set():
             try:
-                msg = self.conn.recv_match(blocking=True, timeout=0.1)
+                if not conn.select(0.1):
+                    continue
+                data = conn.recv(self.READ_BYTES)
             except Exception as exc:
                 self.health.reject("decode_error")
                 log("mavlink_receive_error", "debug", error=repr(exc))
+                time.sleep(0.01)
                 continue
-            if msg is None:
+            if not data:
                 continue
             now = time.perf_counter()
-            self.health.count_in(self.name)
-            if msg.get_type() == "BAD_DATA":
-                self.health.reject("bad_packet")
-                continue
-            self.ring.put(("mavlink", now, msg))
+            if getattr(conn, "first_byte", False):  # as pymavlink's recv_msg: MAVLink 1 peers get MAVLink 1
+                conn.auto_mavlink_version(data)
+            self.ring.put(("mavlink", now, bytes(data)))
+
+    def decode(self, data: bytes) -> list:
+        """The messages of one read (work thread only; the parser keeps a partial packet for the next read).
+        Damaged packets are counted (``bad_packet``) and skipped, never raised."""
+        try:
+            msgs = self.parser.parse_buffer(bytearray(data)) or []
+        except (self.mavlink.MAVError, IndexError, ValueError, TypeError, UnicodeDecodeError, struct.error) as exc:
+            self.health.reject("decode_error")
+            log("mavlink_decode_error", "debug", error=repr(exc))
+            return []
+        good = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        self.health.count_in(self.name, len(msgs))
+        if len(good) < len(msgs):
+            self.health.reject("bad_packet", len(msgs) - len(good))
+        return good
 
     def stop(self):
         self._stop.set()
