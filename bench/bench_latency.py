@@ -235,7 +235,10 @@ def main(argv=None):
                             "dropped_in_the_work_ring": h1["dropped"] - h0["dropped"],
                             "rss_kb_start": rss0, "rss_kb_end": rss1,
                             "rss_kb_second_half_growth": (samples_rss[-1] - samples_rss[len(samples_rss) // 2])
-                            if len(samples_rss) > 2 else None}  # fmt: skip
+                            if len(samples_rss) > 2 else None,
+                            # RSS at tenths of the run (a flat second half: no leak, only the rings filling)
+                            "rss_kb_tenths": [samples_rss[min(len(samples_rss) - 1, round(k * len(samples_rss) / 10))]
+                                              for k in range(1, 11)] if samples_rss else []}  # fmt: skip
         z.close()
     finally:
         proc.terminate()

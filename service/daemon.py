@@ -19,6 +19,7 @@ after that publishes ``ok`` again.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import signal
@@ -113,6 +114,10 @@ class Daemon:
         except Exception:
             self.close()
             raise
+        # what start-up made (modules, the table cache, the sessions) lives as long as the daemon: out of the
+        # cyclic collector's way, so that its passes over the work loop's short-lived objects stay short
+        gc.collect()
+        gc.freeze()
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
             zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,

@@ -128,6 +128,27 @@ class Pipeline:
                                    image_distance=geo.image_distance[i] if self.ground_down is not None else None)
         return band_metrics(prop, self.bpf), outside
 
+    def _series_levels(self, tp, geo, valid):
+        """The table read for all ``valid`` samples at once (samples in the same grid cell together), then the
+        propagation: ``(mean squares (n, k, 40) [Pa^2], outside_envelope (n,), band metrics)``."""
+        n, k = len(valid), len(self.names)
+        ms = np.full((n, k, 40), np.nan)
+        outside_env = np.zeros(n, dtype=bool)
+        dir_ok = np.isfinite(geo.azimuth) & np.isfinite(geo.elevation)
+        rows = np.nonzero(valid)[0]
+        if rows.size:
+            idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
+                                        np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
+            vals, out_env, _ = self.table.harmonics_series(tp.mu[rows], tp.alpha_tpp[rows], tp.ct[rows], idx)
+            vals[~dir_ok[rows]] = np.nan
+            ms[rows] = vals
+            outside_env[rows] = out_env
+        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
+                                   image_distance=geo.image_distance if self.ground_down is not None else None)
+        with np.errstate(invalid="ignore"):
+            met = band_metrics(prop, self.bpf)
+        return ms, outside_env, met
+
     def _advise(self, t, mu, alpha, ct, geo, i, bvispl):
         events = []
         for j, name in enumerate(self.names):
@@ -166,7 +187,6 @@ class Pipeline:
     def run(self, state, progress=None) -> Predictions:
         """Predictions at every sample of a :class:`service.state.State` (replay, as fast as possible)."""
         n = len(state)
-        k = len(self.names)
         stale = np.zeros(n, dtype=bool)
         for name in REQUIRED:
             f = state.fields.get(name)
@@ -185,28 +205,13 @@ class Pipeline:
         c = self.config.propagation.speed_of_sound
         # looked up where the table's observer moving with the hub has the same emission geometry
         geo = observer_geometry(self.observers, **kw, velocity=_air_velocity_ned(state), speed_of_sound=c)
-        # the table is read for all samples at once (samples in the same grid cell together)
-        ms = np.full((n, k, 40), np.nan)
-        outside_env = np.zeros(n, dtype=bool)
         valid = ~stale & ~np.asarray(tp.outside_model, bool) & np.isfinite(tp.mu) & np.isfinite(tp.alpha_tpp) \
             & np.isfinite(tp.ct) & (np.nan_to_num(tp.ct) > 0)
-        dir_ok = np.isfinite(geo.azimuth) & np.isfinite(geo.elevation)
         if progress is not None:
             progress(0, n)
-        rows = np.nonzero(valid)[0]
-        if rows.size:
-            idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
-                                        np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
-            vals, out_env, _ = self.table.harmonics_series(tp.mu[rows], tp.alpha_tpp[rows], tp.ct[rows], idx)
-            vals[~dir_ok[rows]] = np.nan
-            ms[rows] = vals
-            outside_env[rows] = out_env
+        ms, outside_env, met = self._series_levels(tp, geo, valid)
         if progress is not None:
             progress(n, n)
-        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
-                                   image_distance=geo.image_distance if self.ground_down is not None else None)
-        with np.errstate(invalid="ignore"):
-            met = band_metrics(prop, self.bpf)
         has = np.isfinite(ms[..., 0])
         levels = {m: np.where(has, np.asarray(getattr(met, m)), np.nan) for m in LEVELS}
         advisory = np.full(n, "", dtype=object)
@@ -326,22 +331,7 @@ class Pipeline:
                                 b1=np.nan_to_num(tp.b1), heading=heading, roll=roll, track=track, position=position,
                                 default_distance=self.r_ref, ground_down=self.ground_down,
                                 velocity=_body_to_ned(u, w, theta, heading, roll), speed_of_sound=c)  # fmt: skip
-        k = len(self.names)
-        ms = np.full((n, k, 40), np.nan)
-        outside_env = np.zeros(n, dtype=bool)
-        dir_ok = np.isfinite(geo.azimuth) & np.isfinite(geo.elevation)
-        rows = np.nonzero(valid)[0]
-        if rows.size:
-            idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
-                                        np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
-            vals, out_env, _ = self.table.harmonics_series(tp.mu[rows], tp.alpha_tpp[rows], tp.ct[rows], idx)
-            vals[~dir_ok[rows]] = np.nan
-            ms[rows] = vals
-            outside_env[rows] = out_env
-        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
-                                   image_distance=geo.image_distance if self.ground_down is not None else None)
-        with np.errstate(invalid="ignore"):
-            met = band_metrics(prop, self.bpf)
+        _, outside_env, met = self._series_levels(tp, geo, valid)
         mets = {m: np.asarray(getattr(met, m)) for m in LEVELS}
         outs = []
         for i in range(n):

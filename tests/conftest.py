@@ -53,3 +53,13 @@ def replay_table(tmp_path_factory):
     out = d / "replay.h5"
     build_table(REPO / "configs" / "bell206b3.toml", grid, out, progress=False, log=lambda msg: None)
     return out
+
+
+@pytest.fixture(scope="session")
+def cyclic_climb_tlog(tmp_path_factory):
+    """The seed's §5.3 cyclic pull-up (4425 N m) as a real MAVLink tlog (``tablegen simulate --out``), once."""
+    out = tmp_path_factory.mktemp("cyclic-climb") / "cc.tlog"
+    p = run_cli("simulate", "--maneuver", str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out",
+                str(out))
+    assert p.returncode == 0, p.stderr
+    return out

@@ -4,25 +4,16 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-
-from tests.conftest import REPO
 
 pytest.importorskip("pymavlink")
 
 
 @pytest.fixture(scope="module")
-def tlog(tmp_path_factory):
-    out = tmp_path_factory.mktemp("live") / "cc.tlog"
-    p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
-                        str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(out)],
-                       capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
-    assert p.returncode == 0, p.stderr
-    return out
+def tlog(cyclic_climb_tlog):
+    return cyclic_climb_tlog
 
 
 def _messages(path):

@@ -4,13 +4,10 @@ time: the daemon may take either path depending on how far it is behind, so they
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from tests.conftest import REPO
 from tests.test_replay import CONFIG
 
 pytest.importorskip("pymavlink")
@@ -34,19 +31,14 @@ ground_altitude_m = 0.0
 
 
 @pytest.fixture(scope="module")
-def samples(tmp_path_factory):
+def samples(cyclic_climb_tlog):
     from service.live import LiveState
     from service.telemetry._common import Counters
     from service.telemetry.tlog import _decode_all
 
-    out = tmp_path_factory.mktemp("burst") / "cc.tlog"
-    p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
-                        str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(out)],
-                       capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
-    assert p.returncode == 0, p.stderr
     live = LiveState(align="extrapolate")
     got = []
-    for m in _decode_all(out.read_bytes(), Counters()):
+    for m in _decode_all(cyclic_climb_tlog.read_bytes(), Counters()):
         got += live.add_message(m)
     return [s for s in got if not s.stale]
 
