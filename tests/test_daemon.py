@@ -40,18 +40,14 @@ def free_ports(n):
 class Live:
     """The daemon under test and the test's own ends of its links."""
 
-    def __init__(self, tmp, table):
+    def __init__(self, tmp, table, tlog):
         from pymavlink import mavutil
 
         from service.telemetry._common import Counters
         from service.telemetry.tlog import frame_packets
 
         self.zport, self.mport, self.gport, self.pport = free_ports(4)
-        self.tlog = tmp / "cc.tlog"
-        p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
-                            str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(self.tlog)],
-                           capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
-        assert p.returncode == 0, p.stderr
+        self.tlog = tlog
         self.config = tmp / "service.toml"
         self.csv = tmp / "live.csv"
         self.config.write_text(CONFIG + f"""
@@ -154,8 +150,8 @@ prometheus_port = {self.pport}
 
 
 @pytest.fixture(scope="module")
-def live(replay_table, tmp_path_factory):
-    d = Live(tmp_path_factory.mktemp("daemon"), replay_table)
+def live(replay_table, cyclic_climb_tlog, tmp_path_factory):
+    d = Live(tmp_path_factory.mktemp("daemon"), replay_table, cyclic_climb_tlog)
     yield d
     d.close()
 
