@@ -197,14 +197,11 @@ class HarmonicMetrics:
 def band_metrics(ms, bpf, lf=(1, 6), bvi=(6, 40)) -> HarmonicMetrics:
     """OASPL, LF, BVISPL and A-weighted OASPL from the mean squares of BPF harmonics 1..H (..., H) [Pa^2]."""
     ms = np.asarray(ms, dtype=float)
-    h = np.arange(1, ms.shape[-1] + 1)
     wa = _harmonic_a_weights(float(bpf), ms.shape[-1])
-    sel_lf = (h >= lf[0]) & (h <= lf[1])
-    sel_bvi = (h >= bvi[0]) & (h <= bvi[1])
-    return HarmonicMetrics(
+    return HarmonicMetrics(  # harmonic h is column h - 1: the bands are slices
         oaspl_db=level_db(ms.sum(axis=-1)),
-        lf_db=level_db(ms[..., sel_lf].sum(axis=-1)),
-        bvispl_db=level_db(ms[..., sel_bvi].sum(axis=-1)),
+        lf_db=level_db(ms[..., lf[0] - 1:lf[1]].sum(axis=-1)),
+        bvispl_db=level_db(ms[..., bvi[0] - 1:bvi[1]].sum(axis=-1)),
         oaspl_dba=level_db((ms * wa).sum(axis=-1)),
         harmonic_db=level_db(ms),
     )

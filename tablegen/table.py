@@ -32,7 +32,6 @@ Example::
 
 from __future__ import annotations
 
-import bisect
 import hashlib
 import json
 import math
@@ -71,6 +70,11 @@ METRIC_ALIASES = {"oaspl": "oaspl_db", "lf": "lf_db", "bvispl": "bvispl_db", "db
 DEFAULT_CACHE_BYTES = 64 * 2**20
 #: Up to this many directions are indexed on Python floats (:meth:`Table.directions`).
 SMALL_DIRECTIONS = 16
+DIRECTIONS_NOT_FINITE = "directions: azimuth and elevation must be finite numbers [rad]"
+
+
+def _elevation_error(bad):
+    raise InputRangeError(f"elevation: {math.degrees(bad):.6g} deg; expected -90 to +90 deg")
 #: Reference pressure of the harmonic levels [Pa].
 P_REF = 20e-6
 #: Floor of a harmonic mean square before its logarithm is taken [Pa^2] (-246 dB: a harmonic that is exactly 0).
@@ -573,16 +577,16 @@ class Table:
     def directions(self, azimuth, elevation) -> SphereIndex:
         """Bilinear weights of directions in TPP axes (azimuth, elevation [rad], any broadcastable shapes;
         docs/frames.md), reusable across look-ups. Azimuth is periodic; elevation must lie in [-pi/2, pi/2]."""
-        az, el = np.broadcast_arrays(np.asarray(azimuth, dtype=np.float64), np.asarray(elevation, dtype=np.float64))
+        az, el = np.asarray(azimuth, dtype=np.float64), np.asarray(elevation, dtype=np.float64)
+        if az.shape == el.shape and az.size <= SMALL_DIRECTIONS:
+            return self._directions_small(az.ravel().tolist(), el.ravel().tolist(), az.shape)
+        az, el = np.broadcast_arrays(az, el)
         shape = az.shape
         az, el = az.ravel(), el.ravel()
         if not (np.all(np.isfinite(az)) and np.all(np.isfinite(el))):
-            raise InputRangeError("directions: azimuth and elevation must be finite numbers [rad]")
+            raise InputRangeError(DIRECTIONS_NOT_FINITE)
         if el.size and (el.min() < -0.5 * math.pi - 1e-9 or el.max() > 0.5 * math.pi + 1e-9):
-            bad = el[np.argmax(np.abs(el))]
-            raise InputRangeError(f"elevation: {math.degrees(bad):.6g} deg; expected -90 to +90 deg")
-        if az.size <= SMALL_DIRECTIONS:
-            return self._directions_small(az.tolist(), el.tolist(), shape)
+            _elevation_error(el[np.argmax(np.abs(el))])
         a_ext, e_ax = self._az_ext, self.elevation
         a0 = a_ext[0]
         a = np.mod(az - a0, 2 * math.pi) + a0
@@ -604,13 +608,18 @@ class Table:
         n_az, n_el = self._n_az, self._n_el
         a0, e_lo, e_hi = a_ext[0], e_ax[0], e_ax[-1]
         index, weight = [], []
+        isfinite = math.isfinite
         for x, y in zip(az, el, strict=True):
+            if not (isfinite(x) and isfinite(y)):
+                raise InputRangeError(DIRECTIONS_NOT_FINITE)
+            if not -0.5 * math.pi - 1e-9 <= y <= 0.5 * math.pi + 1e-9:
+                _elevation_error(y)
             a = (x - a0) % (2 * math.pi) + a0
-            ia = min(max(bisect.bisect_right(a_ext, a) - 1, 0), n_az - 1)
+            ia = min(max(bisect_right(a_ext, a) - 1, 0), n_az - 1)
             ta = min(max((a - a_ext[ia]) / (a_ext[ia + 1] - a_ext[ia]), 0.0), 1.0)
             ia1 = 0 if ia + 1 == n_az else ia + 1
             e = min(max(y, e_lo), e_hi)
-            ie = min(max(bisect.bisect_right(e_ax, e) - 1, 0), n_el - 2)
+            ie = min(max(bisect_right(e_ax, e) - 1, 0), n_el - 2)
             te = min(max((e - e_ax[ie]) / (e_ax[ie + 1] - e_ax[ie]), 0.0), 1.0)
             index.append((ia * n_el + ie, ia1 * n_el + ie, ia * n_el + ie + 1, ia1 * n_el + ie + 1))
             weight.append(((1 - ta) * (1 - te), ta * (1 - te), (1 - ta) * te, ta * te))
