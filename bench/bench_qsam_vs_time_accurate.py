@@ -10,8 +10,10 @@ One simulated manoeuvre (default the seed's moderate pull-up, configs/maneuvers/
 
 Per source revolution of the time-accurate model (heard at the hub's reception of its centre), the Q-SAM
 levels are interpolated at the same observer time, unshifted and shifted by the quasi-steady lead (one
-revolution, seed §4.4, Fig. 4.56), and the differences OASPL and BVISPL (Q-SAM minus time-accurate) are
-tabulated (mean, RMS, worst) per microphone and plotted over time.
+revolution, seed §4.4, Fig. 4.56; ``--leads`` for others), and the differences OASPL and BVISPL (Q-SAM minus
+time-accurate) are tabulated (mean, RMS, worst) per microphone and plotted over time. It also prints, per
+microphone and metric, the shift of the Q-SAM curve that minimises the RMS difference (the lead actually
+seen; docs/maneuver-noise.md, "The quasi-steady lead").
 
 Usage::
 
@@ -92,10 +94,55 @@ def read_replay(path, names):
     def col(key):
         return np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
 
-    out = {"t_s": col("t_s")}
+    out = {k: col(k) for k in ("t_s", "mu", "alpha_tpp_deg", "ct")}
     for n in names:
-        for k in ("oaspl_db", "bvispl_db", "lf_db", "t_heard_s"):
+        for k in ("oaspl_db", "bvispl_db", "lf_db", "t_heard_s", "azimuth_deg", "elevation_deg"):
             out[f"{n}_{k}"] = col(f"{n}_{k}")
+    return out
+
+
+def exact_lookups(q, names, table_path, every):
+    """The replay's levels with the table's interpolation error removed: at every ``every``-th sample the table
+    point of the replay's own (mu, alpha_TPP, C_T) is computed (tablegen.point, the table's point settings) in
+    the directions the replay looked up, and the difference exact - interpolated (at the reference sphere, where
+    the propagation to the microphone is the same for both) is added to the replay's level; linear in time
+    between those samples."""
+    from tablegen.point import Directions, PointSettings, point_noise
+    from tablegen.rotor.tpp import tpp_condition
+    from tablegen.table import open_table
+
+    tab = open_table(table_path)
+    prov = tab.provenance
+    settings = PointSettings()
+    if "[point" in str(prov["grid_toml"]):
+        print("warning: the table's grid overrides point settings; the exact points use the defaults")
+    aircraft = load_aircraft()
+    rho, c = prov["density_kg_m3"], prov["speed_of_sound_m_s"]
+    n = q["t_s"].size
+    idx = np.arange(0, n, every)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    corr = {f"{nm}_{k}": np.full(idx.size, np.nan) for nm in names for k in ("oaspl_db", "bvispl_db")}
+    c0 = time.process_time()
+    for j, i in enumerate(idx):
+        mu, al, ct = q["mu"][i], math.radians(q["alpha_tpp_deg"][i]), q["ct"][i]
+        az = np.radians([q[f"{nm}_azimuth_deg"][i] for nm in names])
+        el = np.radians([q[f"{nm}_elevation_deg"][i] for nm in names])
+        if not np.all(np.isfinite([mu, al, ct, *az, *el])):
+            continue
+        res = point_noise(aircraft, tpp_condition(aircraft, mu, al, ct, rho),
+                          Directions.of(az, el, prov["reference_radius_m"]), settings, speed_of_sound=c,
+                          miss_distance=False)
+        for metric in ("oaspl_db", "bvispl_db"):
+            ex = np.asarray(getattr(res.levels["total"], metric)).ravel()
+            for k, nm in enumerate(names):
+                tb = float(np.asarray(tab.level(mu, al, ct, az[k], el[k], metric=metric).values))
+                corr[f"{nm}_{metric}"][j] = ex[k] - tb
+    print(f"exact table points at {idx.size} replay samples: {time.process_time() - c0:.0f} s CPU")
+    out = dict(q)
+    for key, v in corr.items():
+        ok = np.isfinite(v)
+        out[key] = q[key] + np.interp(q["t_s"], q["t_s"][idx][ok], v[ok])
     return out
 
 
@@ -116,9 +163,16 @@ def main(argv=None) -> int:
     ap.add_argument("--wake", default="time-integrated", choices=("time-integrated", "quasi-steady", "table"),
                     help="wake of the time-accurate model's bvi loads (default time-integrated: the full model)")
     ap.add_argument("--reuse", action="store_true", help="reuse the time-accurate levels saved by an earlier run")
+    ap.add_argument("--leads", default="0,1",
+                    help="comma-separated shifts of the Q-SAM curve [rev] to tabulate (default 0,1)")
+    ap.add_argument("--exact-every", type=int, default=0, metavar="N",
+                    help="also compare with the table point computed (tablegen.point) at the replay's own state "
+                         "and directions every N-th replay sample instead of interpolated in the table (the "
+                         "table's interpolation error removed; about 0.4 s CPU per sample)")
     ap.add_argument("--skip-from-revs", type=float, default=0.0,
                     help="leave out revolutions heard before this many revolutions after the record start")
     args = ap.parse_args(argv)
+    leads = [float(v) for v in args.leads.split(",")]
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     man = load_maneuver(args.maneuver)
@@ -164,33 +218,52 @@ def main(argv=None) -> int:
     q = read_replay(qcsv, names)
     # the replay's clock: the manoeuvre's t = 0 is the first sample after the lead
     t_q0 = q["t_s"][0] + LEAD_S
-    rows, series = [], {}
-    for m, n in zip(mics, names, strict=True):
-        rm = ta[m.name]
-        th = q[f"{n}_t_heard_s"] - t_q0
-        ok = np.isfinite(th)
-        keep = rm["t_heard_s"] >= rm["t_heard_s"][0] + args.skip_from_revs * period
-        res = {}
-        for metric in ("oaspl_db", "bvispl_db"):
-            lq = q[f"{n}_{metric}"][ok]
-            lt = rm[metric][keep]
-            t_rev = rm["t_heard_s"][keep]
-            for lead in (0, 1):
-                lq_at = np.interp(t_rev - lead * period, th[ok], lq, left=np.nan, right=np.nan)
-                d = lq_at - lt
-                res[(metric, lead)] = d
-                rows.append((m.name, metric, lead, *stats(d)))
-            series[(m.name, metric)] = (t_rev, lt, np.interp(t_rev, th[ok], lq, left=np.nan, right=np.nan))
-        series[(m.name, "diff")] = res
-    print("\nQ-SAM minus time-accurate, per revolution [dB] (lead: Q-SAM shifted later by that many revolutions)")
-    print(f"{'microphone':>12} {'metric':>10} {'lead':>4} {'mean':>7} {'rms':>7} {'worst':>7}")
-    for r in rows:
-        print(f"{r[0]:>12} {r[1]:>10} {r[2]:>4d} {r[3]:7.2f} {r[4]:7.2f} {r[5]:7.2f}")
+    variants = {"table": q}
+    if args.exact_every > 0:
+        variants["exact"] = exact_lookups(q, names, args.table, args.exact_every)
+    rows, series, best = [], {}, []
+    for variant, qv in variants.items():
+        for m, n in zip(mics, names, strict=True):
+            rm = ta[m.name]
+            th = qv[f"{n}_t_heard_s"] - t_q0
+            ok = np.isfinite(th)
+            keep = rm["t_heard_s"] >= rm["t_heard_s"][0] + args.skip_from_revs * period
+            res = {}
+            for metric in ("oaspl_db", "bvispl_db"):
+                lq = qv[f"{n}_{metric}"][ok]
+                lt = rm[metric][keep]
+                t_rev = rm["t_heard_s"][keep]
+                for lead in leads:
+                    lq_at = np.interp(t_rev - lead * period, th[ok], lq, left=np.nan, right=np.nan)
+                    d = lq_at - lt
+                    res[(metric, lead)] = d
+                    rows.append((variant, m.name, metric, lead, *stats(d)))
+                shifts = np.arange(-1.0, 2.5001, 0.01)
+                rms = [stats(np.interp(t_rev - s * period, th[ok], lq, left=np.nan, right=np.nan) - lt)[1]
+                       for s in shifts]
+                k = int(np.nanargmin(rms))
+                best.append((variant, m.name, metric, float(shifts[k]), float(rms[k])))
+                series[(variant, m.name, metric)] = (t_rev, lt, np.interp(t_rev, th[ok], lq, left=np.nan,
+                                                                          right=np.nan))
+            series[(variant, m.name, "diff")] = res
+    for variant in variants:
+        what = ("the table's interpolated levels" if variant == "table" else
+                "the table point computed at the replay's own state instead of interpolated (--exact-every)")
+        print(f"\nQ-SAM minus time-accurate, per revolution [dB], {what}; lead: Q-SAM shifted later by that many "
+              "revolutions")
+        print(f"{'microphone':>12} {'metric':>10} {'lead':>4} {'mean':>7} {'rms':>7} {'worst':>7}")
+        for r in rows:
+            if r[0] == variant:
+                print(f"{r[1]:>12} {r[2]:>10} {r[3]:>4g} {r[4]:7.2f} {r[5]:7.2f} {r[6]:7.2f}")
+        print("shift of the Q-SAM curve that minimises the RMS difference [rev] (RMS there [dB])")
+        for b in best:
+            if b[0] == variant:
+                print(f"{b[1]:>12} {b[2]:>10} {b[3]:5.2f} ({b[4]:.2f})")
     with open(out / f"differences-{args.wake}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["microphone", "metric", "lead_revs", "mean_db", "rms_db", "worst_db"])
+        w.writerow(["levels", "microphone", "metric", "lead_revs", "mean_db", "rms_db", "worst_db"])
         for r in rows:
-            w.writerow([r[0], r[1], r[2], *(f"{v:.3f}" for v in r[3:])])
+            w.writerow([r[0], r[1], r[2], f"{r[3]:g}", *(f"{v:.3f}" for v in r[4:])])
     try:
         from tablegen.plotting import pyplot
 
@@ -201,10 +274,12 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(3, len(mics), figsize=(5.2 * len(mics), 9), sharex=True, squeeze=False)
     for j, m in enumerate(mics):
         for i, metric in enumerate(("oaspl_db", "bvispl_db")):
-            t_rev, lt, lq = series[(m.name, metric)]
+            t_rev, lt, lq = series[("table", m.name, metric)]
             ax = axes[i, j]
             ax.plot(t_rev, lt, label="time-accurate")
             ax.plot(t_rev, lq, label="Q-SAM replay")
+            if "exact" in variants:
+                ax.plot(t_rev, series[("exact", m.name, metric)][2], ls="--", label="Q-SAM, exact table point")
             ax.set_ylabel(f"{metric.split('_')[0].upper()} [dB]")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
@@ -212,10 +287,10 @@ def main(argv=None) -> int:
                 ax.set_title(f"{m.name} microphone")
         ax = axes[2, j]
         for metric in ("oaspl_db", "bvispl_db"):
-            for lead in (0, 1):
-                d = series[(m.name, "diff")][(metric, lead)]
-                t_rev = series[(m.name, metric)][0]
-                ax.plot(t_rev, d, ls="-" if lead else ":", label=f"{metric.split('_')[0].upper()}, lead {lead} rev")
+            for lead in leads:
+                d = series[("table", m.name, "diff")][(metric, lead)]
+                t_rev = series[("table", m.name, metric)][0]
+                ax.plot(t_rev, d, ls="-" if lead else ":", label=f"{metric.split('_')[0].upper()}, lead {lead:g} rev")
         ax.axhline(3, color="k", lw=0.5)
         ax.axhline(-3, color="k", lw=0.5)
         ax.set_ylabel("Q-SAM - time-accurate [dB]")
