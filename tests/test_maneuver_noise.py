@@ -235,3 +235,21 @@ def test_fast_pullup_quasi_steady_wake_leads_the_time_integrated_wake():
     lead = _crossing(t, ti, 65.0) - _crossing(t, qs, 65.0)
     assert 0.0 < lead < 1.5 * traj.period
     assert abs(qs.max() - ti.max()) < 3.0
+
+
+@pytest.mark.parametrize("name", ["pullup-moderate", "pullup-fast"])
+def test_comparison_grids_cover_the_pullups(name):
+    """configs/grids/<pull-up>.toml, the tables of the Q-SAM vs time-accurate comparison
+    (docs/maneuver-noise.md): the (mu, alpha_TPP, C_T) that the simulated pull-up flies lies inside the grid,
+    so the replay is never clamped to the grid's edge; the grid's density is that of the flight (ISA at the
+    manoeuvre's altitude)."""
+    from tablegen.atmosphere import isa
+    from tablegen.build import load_grid
+
+    man = load_maneuver(MANEUVERS / f"{name}.toml")
+    rho = float(isa(man.altitude).density)
+    aircraft, _, sim = fly_maneuver(load_aircraft(), man, rho)
+    grid = load_grid(REPO / "configs" / "grids" / f"{name}.toml", aircraft)
+    assert grid.density == pytest.approx(rho, rel=1e-6)
+    for axis, flown in ((grid.mu, sim.mu), (grid.alpha_tpp, sim.alpha_tpp), (grid.ct, sim.ct)):
+        assert axis[0] <= flown.min() and flown.max() <= axis[-1], name
