@@ -64,13 +64,14 @@ def _toml_value(v):
     return repr(v)
 
 
-def service_config(mics, table, aircraft_name) -> str:
+def service_config(mics, table, aircraft_name, ground="hard") -> str:
     """The shipped service configuration with this table, the microphones as ground observers, a hard
-    ground at the telemetry origin's level and no atmospheric absorption (the FW-H model is lossless)."""
+    ground (or ``ground``) at the telemetry origin's level and no atmospheric absorption (the FW-H model is
+    lossless)."""
     base = tomllib.loads((REPO / "configs" / "service.toml").read_text())
     base["table"] = {"path": str(table), "aircraft": aircraft_name}
     base.pop("reference", None)
-    base["propagation"].update({"absorption": False, "ground": "hard", "ground_altitude_m": 0.0})
+    base["propagation"].update({"absorption": False, "ground": ground, "ground_altitude_m": 0.0})
     base["output"] = {"rate_hz": 10.0, "sinks": []}
     base["observers"] = [{"name": m.name, "kind": "ground", "ned_m": list(m.ned)} for m in mics]
     out = []
@@ -163,6 +164,9 @@ def main(argv=None) -> int:
     ap.add_argument("--wake", default="time-integrated", choices=("time-integrated", "quasi-steady", "table"),
                     help="wake of the time-accurate model's bvi loads (default time-integrated: the full model)")
     ap.add_argument("--reuse", action="store_true", help="reuse the time-accurate levels saved by an earlier run")
+    ap.add_argument("--no-ground", action="store_true",
+                    help="free field on both sides (no ground reflection in the time-accurate model, ground "
+                         "'none' in the service)")
     ap.add_argument("--leads", default="0,1",
                     help="comma-separated shifts of the Q-SAM curve [rev] to tabulate (default 0,1)")
     ap.add_argument("--exact-every", type=int, default=0, metavar="N",
@@ -183,7 +187,8 @@ def main(argv=None) -> int:
     traj = trajectory_from_simulation(aircraft, sim, rho)
     period = traj.period
 
-    cache = out / f"{man.name}-time-accurate-{args.wake}.npz"
+    tag = args.wake + ("-free-field" if args.no_ground else "")
+    cache = out / f"{man.name}-time-accurate-{tag}.npz"
     if args.reuse and cache.is_file():
         z = np.load(cache)
         ta = {m.name: {k: z[f"{m.name}/{k}"] for k in ("t_heard_s", "oaspl_db", "bvispl_db")} for m in mics}
@@ -191,9 +196,9 @@ def main(argv=None) -> int:
     else:
         t0 = time.perf_counter()
         c0 = time.process_time()
-        res = maneuver_noise(traj, mics, ManeuverNoiseSettings(sources=("thickness", "loading", "bvi"), ground=True,
-                                                               workers=args.workers, speed_of_sound=c,
-                                                               wake=args.wake))
+        res = maneuver_noise(traj, mics, ManeuverNoiseSettings(sources=("thickness", "loading", "bvi"),
+                                                               ground=not args.no_ground, workers=args.workers,
+                                                               speed_of_sound=c, wake=args.wake))
         cpu = time.process_time() - c0 + res.cpu_s["worker_processes"]
         print(f"time-accurate: {time.perf_counter() - t0:.1f} s wall, {cpu:.1f} s CPU "
               f"(bvi loads {res.cpu_s.get('bvi_loads', 0):.1f} s)")
@@ -205,8 +210,9 @@ def main(argv=None) -> int:
     tlog = out / f"{man.name}.tlog"
     write_simulation_tlog(tlog, aircraft, rho, sim, lead_s=LEAD_S)
     cfg = out / "service.toml"
-    cfg.write_text(service_config(mics, Path(args.table).resolve(), aircraft.name))
-    qcsv = out / f"{man.name}-replay.csv"
+    cfg.write_text(service_config(mics, Path(args.table).resolve(), aircraft.name,
+                                 "none" if args.no_ground else "hard"))
+    qcsv = out / f"{man.name}-replay{'-free-field' if args.no_ground else ''}.csv"
     qsam = shutil.which("qsam") or str(Path(sys.executable).with_name("qsam"))
     t1 = time.perf_counter()
     subprocess.run([qsam, "replay", str(tlog), "--table", args.table, "--out", str(qcsv), "--config", str(cfg)],
@@ -259,11 +265,21 @@ def main(argv=None) -> int:
         for b in best:
             if b[0] == variant:
                 print(f"{b[1]:>12} {b[2]:>10} {b[3]:5.2f} ({b[4]:.2f})")
-    with open(out / f"differences-{args.wake}.csv", "w", newline="") as fh:
+    with open(out / f"differences-{tag}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["levels", "microphone", "metric", "lead_revs", "mean_db", "rms_db", "worst_db"])
         for r in rows:
             w.writerow([r[0], r[1], r[2], f"{r[3]:g}", *(f"{v:.3f}" for v in r[4:])])
+    with open(out / f"levels-{tag}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["microphone", "metric", "t_heard_s", "time_accurate_db",
+                    *(f"qsam_{v}_db" for v in variants)])
+        for m in mics:
+            for metric in ("oaspl_db", "bvispl_db"):
+                t_rev, lt, _ = series[("table", m.name, metric)]
+                cols = [series[(v, m.name, metric)][2] for v in variants]
+                for i in range(t_rev.size):
+                    w.writerow([m.name, metric, f"{t_rev[i]:.4f}", f"{lt[i]:.3f}", *(f"{c[i]:.3f}" for c in cols)])
     try:
         from tablegen.plotting import pyplot
 
@@ -298,11 +314,11 @@ def main(argv=None) -> int:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(f"{man.name}: Q-SAM replay vs time-accurate model ({args.wake} wake; ground microphones, "
-                 "hard ground)")
+                 f"{'free field' if args.no_ground else 'hard ground'})")
     fig.tight_layout()
-    png = out / f"qsam-vs-time-accurate-{args.wake}.png"
+    png = out / f"qsam-vs-time-accurate-{tag}.png"
     fig.savefig(png, dpi=110)
-    print(f"\nplot -> {png}, table -> {out / f'differences-{args.wake}.csv'}")
+    print(f"\nplot -> {png}, table -> {out / f'differences-{tag}.csv'}")
     return 0
 
 
