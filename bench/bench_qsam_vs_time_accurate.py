@@ -3,23 +3,28 @@
 One simulated manoeuvre (default the seed's moderate pull-up, configs/maneuvers/pullup-moderate.toml) is
 
 1. radiated time-accurately to the seed's flight-test microphones (tablegen.maneuver_noise: thickness,
-   low-frequency loading and the bvi increment of the quasi-steady wake, ideal ground reflection), and
+   low-frequency loading and the bvi increment of the time-integrated wake, or of ``--wake``; ideal ground
+   reflection, or free field with ``--no-ground``), and
 2. written as a MAVLink tlog (``tablegen simulate --out``, 2 s trimmed lead) and replayed through
-   ``qsam replay`` with the same microphones as ``kind = "ground"`` observers, a hard ground and no
-   atmospheric absorption (the FW-H model is lossless).
+   ``qsam replay`` with the same microphones as ``kind = "ground"`` observers, a hard ground (or none) and
+   no atmospheric absorption (the FW-H model is lossless).
 
 Per source revolution of the time-accurate model (heard at the hub's reception of its centre), the Q-SAM
 levels are interpolated at the same observer time, unshifted and shifted by the quasi-steady lead (one
 revolution, seed §4.4, Fig. 4.56; ``--leads`` for others), and the differences OASPL and BVISPL (Q-SAM minus
 time-accurate) are tabulated (mean, RMS, worst) per microphone and plotted over time. It also prints, per
 microphone and metric, the shift of the Q-SAM curve that minimises the RMS difference (the lead actually
-seen; docs/maneuver-noise.md, "The quasi-steady lead").
+seen; docs/maneuver-noise.md, "The quasi-steady lead"). ``--exact-every N`` repeats the comparison with the
+table point computed at the replay's own state every N-th sample instead of interpolated (the table's
+interpolation error removed). The curves go to ``levels-<wake>.csv``.
 
 Usage::
 
     .venv/bin/python bench/bench_qsam_vs_time_accurate.py --table T.h5 [--maneuver FILE] [--out-dir DIR]
+        [--wake W] [--no-ground] [--leads 0,1] [--exact-every N] [--reuse]
 
-``--table`` must cover the manoeuvre's (mu, alpha_TPP, C_T); docs/maneuver-noise.md gives the grid used.
+``--table`` must cover the manoeuvre's (mu, alpha_TPP, C_T): configs/grids/pullup-moderate.toml and
+pullup-fast.toml (docs/maneuver-noise.md).
 """
 
 from __future__ import annotations
