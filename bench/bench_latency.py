@@ -111,6 +111,7 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
+    ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
     args = ap.parse_args(argv)
     if args.long:
         args.rate, args.seconds = 5000.0, 600.0
@@ -142,7 +143,8 @@ def main(argv=None):
     tmp = Path(tempfile.mkdtemp(prefix="qsam-bench-"))
     zport, mport = free_ports(2)
     cfg = tmp / "service.toml"
-    cfg.write_text(CONFIG.format(zport=zport, ring=65536))
+    busy = "\n[daemon]\nbusy_poll = true\n" if args.busy_poll else ""
+    cfg.write_text(CONFIG.format(zport=zport, ring=65536) + busy)
     tlog = tmp / "cc.tlog"
     subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
                     str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(tlog)],

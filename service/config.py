@@ -92,10 +92,12 @@ class ServiceConfig:
     health: HealthSettings = field(default_factory=HealthSettings)
     table_cache_mb: float = 1024.0  # [table] cache_mb: the reader's point cache (qsam run)
     table_preload: bool = True  # [table] preload: fill it at start-up (qsam run)
+    busy_poll: bool = False  # [daemon] busy_poll: the work thread polls instead of sleeping (qsam run)
 
 
 _SECTIONS = {
     "table": {"path", "aircraft", "cache_mb", "preload"},
+    "daemon": {"busy_poll"},
     "aircraft": {"mass_kg"},
     "reference": {"latitude_deg", "longitude_deg", "altitude_m"},
     "advisories": {"bvispl_on_db", "hysteresis_db", "hold_s", "alpha_step_deg", "ct_step", "min_gain_db"},
@@ -278,7 +280,8 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     if "csv" in sinks and csv is None:
         raise ConfigError("output.csv: missing; the csv sink needs a file path")
     return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
-                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload)
+                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload,
+                         _bool("daemon.busy_poll", _table(data, "daemon").get("busy_poll", False)))
 
 
 def _choice(where, raw, choices):

@@ -12,6 +12,10 @@ Lifecycle:
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
+``[daemon] busy_poll = true`` keeps the work thread polling the ring instead of sleeping on it: one core at
+100 %, for machines where a thread that slept between two 50 Hz states resumes slowly (measured on a shared
+two-core VM: a prediction after 20 ms asleep took 1.2 ms, after 20 ms of polling 0.45 ms; docs/service.md §6).
+
 A prediction is never made from stale data: a stale sample publishes status ``stale`` (once per stale period)
 and no prediction; so does the loss of every input for ``[mavlink] stale_after_s``. The first fresh sample
 after that publishes ``ok`` again.
@@ -161,11 +165,16 @@ class Daemon:
         next_hb = next_nvf = next_status = now
         next_sphere = now + sphere_dt
         self._publish_status()
+        busy = self.config.busy_poll
         while not self.stop_event.is_set():
-            item = self.ring.get(LOOP_WAIT_S)
-            if item is not None:
+            if busy:  # no sleep between items (module docstring): one core kept busy, no wake-up cost
+                items = self.ring.drain(MAX_BURST)
+            else:
+                item = self.ring.get(LOOP_WAIT_S)
+                items = [item, *self.ring.drain(MAX_BURST - 1)] if item is not None else []
+            if items:
                 self.last_input = time.monotonic()
-                self._handle_burst([item, *self.ring.drain(MAX_BURST - 1)])
+                self._handle_burst(items)
             now = time.monotonic()
             if now - self.last_input > m.stale_after_s and self.status != "stale" and self.status != "waiting":
                 for s in self.live.flush():

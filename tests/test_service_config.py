@@ -50,6 +50,10 @@ def test_shipped_configuration_loads_in_si():
     (lambda d: d.pop("reference"), "observers[4]: latitude/longitude need a [reference] point"),
     (lambda d: d["observers"][1].update(name="horizon ahead"), "observers: duplicate name(s) ['horizon ahead']"),
     (lambda d: d["output"].update(sinks=["csv"]), "output.csv: missing"),
+    (lambda d: d["output"].update(sinks=["hdf5"]), "output.sinks: ['hdf5']; expected a list of zenoh, mavlink, csv"),
+    (lambda d: d.update(daemon={"busy_poll": 1}), "daemon.busy_poll: 1; expected true or false"),
+    (lambda d: d["table"].update(cache_mb=0), "table.cache_mb: 0 is outside"),
+    (lambda d: d["mavlink"].update(align="cubic"), "mavlink.align: 'cubic'; expected one of interpolate, extrapolate"),
 ])
 def test_bad_values_give_one_line_naming_key_value_and_expectation(edit, expected):
     data = base()
