@@ -243,9 +243,14 @@ class Daemon:
             return
         try:
             outs = self.pipe.step_many([(s.t, s.inputs) for s, _, _ in fresh])
-        except Exception as exc:
-            self.health.reject("internal_error")
-            log("item_failed", "error", error=repr(exc))
+        except Exception as exc:  # one sample the burst path cannot take: the others one at a time
+            log("burst_failed", "warning", error=repr(exc), samples=len(fresh))
+            for sample, recv, link in fresh:
+                try:
+                    self._sample(sample, recv, link)
+                except Exception as exc1:
+                    self.health.reject("internal_error")
+                    log("item_failed", "error", error=repr(exc1))
             return
         for (sample, recv, link), out in zip(fresh, outs, strict=True):
             self._publish(out, sample, recv, link)
@@ -256,7 +261,7 @@ class Daemon:
             with self.health.lock:
                 self.health.stale_samples += 1
             self._set_status("stale", "stale input: " + ", ".join(sample.stale_fields))
-            if self.csv is not None:
+            if self.csv is not None and self.csv.due(sample.t):
                 self._record(self.pipe.state_only(sample.t, **sample.inputs), sample, stale=True)
             return
         self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link)
@@ -267,7 +272,7 @@ class Daemon:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
-        if self.csv is not None:
+        if self.csv is not None and self.csv.due(sample.t):
             self._record(out, sample, stale=False)
         for ev in out["events"]:
             with self.health.lock:

@@ -275,29 +275,36 @@ def observer_geometry_one(observers, *, pitch, tpp_tilt, b1=0.0, heading=0.0, ro
     c = _mul(_mul(_mul([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]], _r1s(b1)), _r2s(tpp_tilt)),
              _mul(_mul(_r1s(roll), _r2s(pitch)), _r3s(heading)))  # fmt: skip
     trk = float(heading if track is None else track)
-    k = len(observers)
-    out = np.full((7, 1, k), np.nan)  # az, el, distance, image az, el, distance, path length
-    ground = np.zeros(k, dtype=bool)
-    pos = None if position is None else [float(x) for x in np.asarray(position, float).ravel()[:3]]
+    nan = math.nan
+    cols = []  # per observer: az, el, distance, image az, el, distance, path length
+    ground = []
+    pos = None
+    if position is not None:
+        pos = [float(x) for x in (position if isinstance(position, tuple) else np.asarray(position, float).ravel())[:3]]
     vel = None
     if velocity is not None and speed_of_sound is not None:
-        vel = [float(x) if math.isfinite(float(x)) else 0.0 for x in np.asarray(velocity, float).ravel()[:3]]
-    for j, ob in enumerate(observers):
+        v3 = velocity if isinstance(velocity, tuple) else np.asarray(velocity, float).ravel()
+        vel = [float(x) if math.isfinite(float(x)) else 0.0 for x in v3[:3]]
+    for ob in observers:
         if isinstance(ob, DirectionObserver):
             a, e = trk + ob.azimuth, ob.elevation
             d = (math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), -math.sin(e))
             az, el, _ = _sphere1(c, d)
-            out[0:3, 0, j] = az, el, (default_distance if ob.distance is None else ob.distance)
-            out[6, 0, j] = out[2, 0, j]
-        else:
-            ground[j] = True
-            if pos is None:
-                continue
-            r = (ob.north - pos[0], ob.east - pos[1], ob.down - pos[2])
-            out[0:3, 0, j] = _sphere1(c, _comoving1(r, vel, speed_of_sound))
-            out[6, 0, j] = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-            if ground_down is not None:
-                image = (ob.north - pos[0], ob.east - pos[1], 2.0 * ground_down - ob.down - pos[2])
-                out[3:6, 0, j] = _sphere1(c, _comoving1(image, vel, speed_of_sound))
-    return ObserverGeometry(tuple(o.name for o in observers), ground, out[0], out[1], out[2], out[3], out[4], out[5],
-                            out[6])
+            dist = default_distance if ob.distance is None else ob.distance
+            cols.append((az, el, dist, nan, nan, nan, dist))
+            ground.append(False)
+            continue
+        ground.append(True)
+        if pos is None:
+            cols.append((nan,) * 7)
+            continue
+        r = (ob.north - pos[0], ob.east - pos[1], ob.down - pos[2])
+        image = (nan, nan, nan)
+        if ground_down is not None:
+            im = (ob.north - pos[0], ob.east - pos[1], 2.0 * ground_down - ob.down - pos[2])
+            image = _sphere1(c, _comoving1(im, vel, speed_of_sound))
+        cols.append((*_sphere1(c, _comoving1(r, vel, speed_of_sound)), *image,
+                     math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])))
+    out = np.array(cols, dtype=float).reshape(len(observers), 7).T[:, None, :]  # (7, 1, k)
+    return ObserverGeometry(tuple(o.name for o in observers), np.array(ground, dtype=bool), out[0], out[1], out[2],
+                            out[3], out[4], out[5], out[6])

@@ -118,15 +118,19 @@ class Pipeline:
         """Harmonics toward every observer at one state -> propagated metrics; returns (metrics, outside)."""
         az, el = geo.azimuth[i], geo.elevation[i]
         ok = np.isfinite(az) & np.isfinite(el)
-        ms = np.full((len(self.names), 40), np.nan)
         outside = False
-        if np.any(ok):
-            look = self.table.harmonics(mu, alpha, ct, az[ok], el[ok])
-            ms[ok] = look.values
-            outside = bool(look.outside_envelope)
+        if ok.all():  # the usual case: every observer has a direction
+            look = self.table.harmonics(mu, alpha, ct, az, el)
+            ms, outside = look.values, bool(look.outside_envelope)
+        else:
+            ms = np.full((len(self.names), 40), np.nan)
+            if ok.any():
+                look = self.table.harmonics(mu, alpha, ct, az[ok], el[ok])
+                ms[ok] = look.values
+                outside = bool(look.outside_envelope)
         prop = propagate_harmonics(ms, self.r_ref, geo.distance[i], self.bpf, self.config.propagation,
                                    image_distance=geo.image_distance[i] if self.ground_down is not None else None)
-        return band_metrics(prop, self.bpf), outside
+        return band_metrics(prop, self.bpf, harmonics=False), outside
 
     def _series_levels(self, tp, geo, valid):
         """The table read for all ``valid`` samples at once (samples in the same grid cell together), then the
@@ -257,7 +261,9 @@ class Pipeline:
         met, outside = self._levels_at(tp.mu, tp.alpha_tpp, tp.ct, geo, 0)
         out["geometry"] = self._geometry_rows(t, geo, 0)
         out["outside_envelope"] = outside
-        out["levels"] = {name: {m: float(getattr(met, m)[j]) for m in LEVELS} for j, name in enumerate(self.names)}
+        cols = [np.asarray(getattr(met, m)).tolist() for m in LEVELS]
+        out["levels"] = {name: dict(zip(LEVELS, (c[j] for c in cols), strict=True))
+                         for j, name in enumerate(self.names)}
         if not outside:
             out["events"] = self._advise(float(t), tp.mu, tp.alpha_tpp, tp.ct, geo, 0, met.bvispl_db)
         out["advisory"] = " | ".join(self.active_advisories())
@@ -334,6 +340,7 @@ class Pipeline:
         _, outside_env, met = self._series_levels(tp, geo, valid)
         mets = {m: np.asarray(getattr(met, m)) for m in LEVELS}
         outs = []
+        last_good = None
         for i in range(n):
             out = {"t": float(t[i]), "mu": float(tp.mu[i]), "alpha_tpp": float(tp.alpha_tpp[i]), "ct": float(tp.ct[i]),
                    "theta0": float(tp.theta0[i]), "B1": float(tp.B1[i]), "a1": float(tp.a1[i]),
@@ -343,7 +350,7 @@ class Pipeline:
             outs.append(out)
             if not good[i]:
                 continue
-            self._last = TablePoint(**{f: getattr(tp, f)[i] for f in TablePoint.__dataclass_fields__})
+            last_good = i
             if not valid[i]:
                 continue
             out["outside_envelope"] = bool(outside_env[i])
@@ -353,6 +360,8 @@ class Pipeline:
                 out["events"] = self._advise(float(t[i]), float(tp.mu[i]), float(tp.alpha_tpp[i]), float(tp.ct[i]),
                                              geo, i, mets["bvispl_db"][i])  # fmt: skip
             out["advisory"] = " | ".join(self.active_advisories())
+        if last_good is not None:  # the next sample's warm start, as step() leaves it
+            self._last = TablePoint(**{f: getattr(tp, f)[last_good] for f in TablePoint.__dataclass_fields__})
         return outs
 
 
@@ -380,7 +389,15 @@ def _track(state, heading):
 
 
 def _body_to_ned(u, w, theta, psi, phi):
-    """Air velocity (u, 0, w) in body axes as NED components (..., 3) [m/s] (Z-Y-X Euler angles, docs/frames.md)."""
+    """Air velocity (u, 0, w) in body axes as NED components (..., 3) [m/s] (Z-Y-X Euler angles, docs/frames.md).
+
+    Python floats in (one live sample): a tuple of three floats out, computed with ``math`` (the same formula;
+    numpy's per-call cost is most of the time at that size)."""
+    if all(type(x) is float or type(x) is int for x in (u, w, theta, psi, phi)):
+        ct, st, cp, sp = math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
+        cf, sf = math.cos(phi), math.sin(phi)
+        return (u * ct * cp + w * (cf * st * cp + sf * sp), u * ct * sp + w * (cf * st * sp - sf * cp),
+                -u * st + w * cf * ct)
     u, w, th, ps, ph = (np.asarray(x, dtype=float) for x in (u, w, theta, psi, phi))
     ct, st, cp, sp, cf, sf = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps), np.cos(ph), np.sin(ph)
     return np.stack(np.broadcast_arrays(u * ct * cp + w * (cf * st * cp + sf * sp),

@@ -191,20 +191,28 @@ class HarmonicMetrics:
     lf_db: np.ndarray
     bvispl_db: np.ndarray
     oaspl_dba: np.ndarray
-    harmonic_db: np.ndarray
+    harmonic_db: np.ndarray | None
 
 
-def band_metrics(ms, bpf, lf=(1, 6), bvi=(6, 40)) -> HarmonicMetrics:
-    """OASPL, LF, BVISPL and A-weighted OASPL from the mean squares of BPF harmonics 1..H (..., H) [Pa^2]."""
+def band_metrics(ms, bpf, lf=(1, 6), bvi=(6, 40), harmonics: bool = True) -> HarmonicMetrics:
+    """OASPL, LF, BVISPL and A-weighted OASPL from the mean squares of BPF harmonics 1..H (..., H) [Pa^2];
+    ``harmonic_db`` too unless ``harmonics=False`` (then None)."""
     ms = np.asarray(ms, dtype=float)
-    wa = _harmonic_a_weights(float(bpf), ms.shape[-1])
-    return HarmonicMetrics(  # harmonic h is column h - 1: the bands are slices
-        oaspl_db=level_db(ms.sum(axis=-1)),
-        lf_db=level_db(ms[..., lf[0] - 1:lf[1]].sum(axis=-1)),
-        bvispl_db=level_db(ms[..., bvi[0] - 1:bvi[1]].sum(axis=-1)),
-        oaspl_dba=level_db((ms * wa).sum(axis=-1)),
-        harmonic_db=level_db(ms),
-    )
+    # the four band sums at once: ms @ (H, 4) weights (all ones, the LF band, the BVI band, A-weighting)
+    bands = level_db(ms @ _band_weights(float(bpf), ms.shape[-1], tuple(lf), tuple(bvi)))
+    return HarmonicMetrics(oaspl_db=bands[..., 0], lf_db=bands[..., 1], bvispl_db=bands[..., 2],
+                           oaspl_dba=bands[..., 3], harmonic_db=level_db(ms) if harmonics else None)
+
+
+@lru_cache(maxsize=64)
+def _band_weights(bpf, n, lf, bvi):
+    """(n, 4) weights of the band sums of :func:`band_metrics` (harmonic h is row h - 1)."""
+    h = np.arange(1, n + 1)
+    in_lf = ((h >= lf[0]) & (h <= lf[1])).astype(float)
+    in_bvi = ((h >= bvi[0]) & (h <= bvi[1])).astype(float)
+    w = np.stack([np.ones(n), in_lf, in_bvi, _harmonic_a_weights(bpf, n)], axis=1)
+    w.setflags(write=False)
+    return w
 
 
 def reception_time(emission_time, distance, speed_of_sound):

@@ -91,9 +91,14 @@ class CsvSink:
             self._csv.writerow(head)
             self._fh.flush()
 
+    def due(self, t: float) -> bool:
+        """Whether a row at vehicle time ``t`` would be recorded (none within ``1 / rate_hz`` before; a time
+        going back, a reboot, is recorded)."""
+        return not (t - self._last_t < self.min_dt - 1e-9 and t >= self._last_t)
+
     def write(self, t: float, values: list) -> bool:
         """Record one row (a :func:`row`) unless one was recorded less than ``1 / rate_hz`` before."""
-        if t - self._last_t < self.min_dt - 1e-9 and t >= self._last_t:
+        if not self.due(t):
             return False
         self._last_t = t
         self._csv.writerow(values)
