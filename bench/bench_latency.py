@@ -6,9 +6,10 @@
 - **zenoh**: a JSON state (docs/service.md §6) published here -> the daemon's prediction received here, one at
   a time (no queueing): p50 / p99 round trip, and the daemon's own latency (state received -> prediction
   published, from its status health);
-- **MAVLink/UDP**: the simulated seed §5.3 cyclic pull-up (``tablegen simulate --out FILE.tlog``) sent on a
-  real UDP socket at the flight's own rate; the daemon's own latency (the message that completes a state ->
-  its prediction published) from its status health;
+- **MAVLink/UDP**: a simulated flight (``--maneuver``, default the seed's moderate pull-up: 12 s with the trimmed
+  lead, 600 states; ``tablegen simulate --out FILE.tlog``) sent on a real UDP socket at the flight's own rate;
+  the daemon's own latency (the message that completes a state -> its prediction published) from its status
+  health (``latency_by_link``);
 - **sustained**: JSON states at ``--rate`` Hz for ``--seconds`` s (``--long``: 600 s at 5 kHz): states sent,
   received by the daemon, predictions out, drops, and the daemon's RSS at the start and the end.
 
@@ -16,6 +17,7 @@ It needs a table: ``--table FILE`` (e.g. tests' small grid, or ``tablegen build 
 printed line is a JSON object.
 
     .venv/bin/python bench/bench_latency.py --table out/quick.h5 [--rate 5000 --seconds 20] [--long]
+        [--ping-gap-ms 20] [--busy-poll] [--daemon-cpu N] [--maneuver NAME]
 """
 
 from __future__ import annotations
@@ -106,12 +108,17 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--table", required=True)
     ap.add_argument("--pings", type=int, default=500)
+    ap.add_argument("--maneuver", default="pullup-moderate", metavar="NAME",
+                    help="the simulated flight sent over MAVLink/UDP at its own rate (configs/maneuvers/NAME.toml; "
+                    "default the seed's moderate pull-up: 12 s, 600 states at 50 Hz)")
     ap.add_argument("--ping-gap-ms", type=float, default=2.0,
                     help="pause between two zenoh states of the latency run [ms] (20 = the 50 Hz of a flight)")
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
     ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
+    ap.add_argument("--daemon-cpu", type=int, default=None, metavar="N",
+                    help="pin the daemon to CPU N and this process to the others (a dedicated core)")
     args = ap.parse_args(argv)
     if args.long:
         args.rate, args.seconds = 5000.0, 600.0
@@ -147,11 +154,20 @@ def main(argv=None):
     cfg.write_text(CONFIG.format(zport=zport, ring=65536) + busy)
     tlog = tmp / "cc.tlog"
     subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
-                    str(REPO / "configs" / "maneuvers" / "cyclic-climb-4425.toml"), "--out", str(tlog)],
+                    str(REPO / "configs" / "maneuvers" / f"{args.maneuver}.toml"), "--out", str(tlog)],
                    check=True, capture_output=True, cwd=REPO)  # fmt: skip
+    pin = None
+    if args.daemon_cpu is not None:
+        cpu = args.daemon_cpu
+        others = os.sched_getaffinity(0) - {cpu}
+        if others:
+            os.sched_setaffinity(0, others)
+
+        def pin():
+            os.sched_setaffinity(0, {cpu})
     proc = subprocess.Popen([sys.executable, "-m", "service.cli", "run", "--config", str(cfg), "--table",
                              args.table, "--mavlink", f"udpin:127.0.0.1:{mport}"], cwd=REPO,
-                            stderr=open(tmp / "daemon.log", "w"))  # fmt: skip
+                            stderr=open(tmp / "daemon.log", "w"), preexec_fn=pin)  # fmt: skip
     try:
         z = zenoh.open(zconf(connect=[f"tcp/127.0.0.1:{zport}"]))
         status = []

@@ -80,6 +80,9 @@ class Daemon:
         self.ring = Ring(RING_SIZE)
         self.health.ring = self.ring
         self.stop_event = threading.Event()
+        # the live state, the pipeline and the outputs are used by one thread at a time: the work loop, or a
+        # receive thread handling its own packets (_handle_direct)
+        self._work_lock = threading.Lock()
         self.table = self.pipe = self.live = None
         self.mav_in = self.mav_conn = self.gcs = self.gcs_conn = self.zenoh = self.csv = None
         self.status = "waiting"
@@ -139,7 +142,8 @@ class Daemon:
         sysid = cfg.mavlink.system_id or 1
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
-            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health).start()
+            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health,
+                                                    handler=self._handle_direct).start()
         if self.gcs_url:
             self.gcs_conn = mavlink_link.connect(self.gcs_url, sysid)
             self.gcs = mavlink_link.GroundStation(self.gcs_conn)
@@ -172,33 +176,41 @@ class Daemon:
             else:
                 item = self.ring.get(LOOP_WAIT_S)
                 items = [item, *self.ring.drain(MAX_BURST - 1)] if item is not None else []
-            if items:
-                self.last_input = time.monotonic()
-                self._handle_burst(items)
-            now = time.monotonic()
-            if now - self.last_input > m.stale_after_s and self.status != "stale" and self.status != "waiting":
-                for s in self.live.flush():
-                    self._sample(s, self.last_input_perf, "mavlink")
-                self._set_status("stale", "no input for %.2f s" % (now - self.last_input))
-            if self.gcs is not None and now >= next_hb:
-                next_hb = now + 1.0
-                if self.live.vehicle is not None or self.config.mavlink.system_id or not self.mavlink_url:
-                    if self.live.vehicle is not None:
-                        self.gcs.set_system(self.live.vehicle[0])
-                    self.gcs.heartbeat()
-            if self.gcs is not None and now >= next_nvf:
-                next_nvf = now + nvf_dt
-                self._send_named_values()
-            if now >= next_status:
-                next_status = now + STATUS_PERIOD_S
-                self._publish_status()
-                if self.csv is not None:
-                    self.csv.flush()
-            if self.zenoh is not None and now >= next_sphere:
-                next_sphere = now + sphere_dt
-                self._publish_sphere()
+            with self._work_lock:  # one thread at a time (see _handle_direct)
+                if items:
+                    self.last_input = time.monotonic()
+                    self._handle_burst(items)
+                now = time.monotonic()
+                if now - self.last_input > m.stale_after_s and self.status != "stale" and self.status != "waiting":
+                    for s in self.live.flush():
+                        self._sample(s, self.last_input_perf, "mavlink")
+                    self._set_status("stale", "no input for %.2f s" % (now - self.last_input))
+                if self.gcs is not None and now >= next_hb:
+                    next_hb = now + 1.0
+                    if self.live.vehicle is not None or self.config.mavlink.system_id or not self.mavlink_url:
+                        if self.live.vehicle is not None:
+                            self.gcs.set_system(self.live.vehicle[0])
+                        self.gcs.heartbeat()
+                if self.gcs is not None and now >= next_nvf:
+                    next_nvf = now + nvf_dt
+                    self._send_named_values()
+                if now >= next_status:
+                    next_status = now + STATUS_PERIOD_S
+                    self._publish_status()
+                    if self.csv is not None:
+                        self.csv.flush()
+                if self.zenoh is not None and now >= next_sphere:
+                    next_sphere = now + sphere_dt
+                    self._publish_sphere()
 
     last_input_perf = 0.0
+
+    def _handle_direct(self, items) -> None:
+        """A receive thread's reads, handled on that thread (service/outputs/mavlink_link.py), under the work
+        lock that the work loop holds for everything it does."""
+        with self._work_lock:
+            self.last_input = time.monotonic()
+            self._handle_burst(items)
 
     def _handle_burst(self, items) -> None:
         """The items waiting in the ring, in order: their fresh state samples are predicted together
@@ -359,6 +371,9 @@ class Daemon:
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
         t0 = time.monotonic()
+        if self.mav_in is not None:  # first: no receive thread is predicting while the outputs close
+            self.mav_in.stop()
+            self.mav_in = None
         if self.zenoh is not None:
             self.status = "stopping"
             try:
@@ -366,8 +381,6 @@ class Daemon:
             finally:
                 self.zenoh.close()
             self.zenoh = None
-        if self.mav_in is not None:
-            self.mav_in.stop()
         for conn in (self.mav_conn, self.gcs_conn):
             if conn is not None:
                 try:

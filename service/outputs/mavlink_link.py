@@ -63,18 +63,22 @@ def connect(url: str, source_system: int = 1):
 class MavlinkInput:
     """A receive thread on one link (module docstring).
 
-    The thread only reads: each read (a datagram, or what a stream link had) goes into the work ring as
-    ``("mavlink", receive time, bytes)``, and the work thread decodes it with :meth:`decode`. Parsing in the
-    receive thread made a state wait for the interpreter lock while the same instant's other packets were
-    parsed (pymavlink's parser is pure Python, about 50 us per packet); now the packet that completes a state
-    is decoded just before it is predicted, and the receive time is the read's.
+    Each read (a datagram, or what a stream link had) is an item ``("mavlink", receive time, bytes)``, decoded
+    by :meth:`decode`. With a ``handler`` (the daemon's), the thread hands the read, and whatever else is
+    already waiting on the link, to it at once: the prediction is made on this thread, which the packet has
+    just woken, instead of waking a second thread (a hand-off of 0.2-0.4 ms on the VM measured in
+    docs/service.md §6). Without one, items go into the ``ring``. The receive time is the read's.
     """
 
     #: Largest read from a stream link [bytes] (a datagram is read whole).
     READ_BYTES = 4096
 
-    def __init__(self, conn, ring, health, name: str = "mavlink"):
+    #: Most reads taken together when packets are waiting (a burst: predicted together by the handler).
+    BURST = 256
+
+    def __init__(self, conn, ring, health, name: str = "mavlink", handler=None):
         self.conn, self.ring, self.health, self.name = conn, ring, health, name
+        self.handler = handler
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, name=f"rx-{name}", daemon=True)
         mu = mavutil()
@@ -103,7 +107,25 @@ class MavlinkInput:
             now = time.perf_counter()
             if getattr(conn, "first_byte", False):  # as pymavlink's recv_msg: MAVLink 1 peers get MAVLink 1
                 conn.auto_mavlink_version(data)
-            self.ring.put(("mavlink", now, bytes(data)))
+            item = ("mavlink", now, bytes(data))
+            if self.handler is None:
+                self.ring.put(item)
+                continue
+            items = [item]
+            try:  # what else is already waiting, without blocking: one burst
+                while len(items) < self.BURST and conn.select(0.0):
+                    more = conn.recv(self.READ_BYTES)
+                    if not more:
+                        break
+                    items.append(("mavlink", time.perf_counter(), bytes(more)))
+            except Exception as exc:
+                self.health.reject("decode_error")
+                log("mavlink_receive_error", "debug", error=repr(exc))
+            try:
+                self.handler(items)
+            except Exception as exc:  # the handler counts its own errors; never let the receive thread die
+                self.health.reject("internal_error")
+                log("mavlink_handler_error", "error", error=repr(exc))
 
     def decode(self, data: bytes) -> list:
         """The messages of one read (work thread only; the parser keeps a partial packet for the next read).
