@@ -5,10 +5,11 @@ Lifecycle:
 1. start-up checks: the configuration (service/config.py), the table (format version, complete; the aircraft
    the configuration names, :func:`service.pipeline.check_table_for_config`), the links; any problem is one
    line and exit code 2, before anything is published;
-2. the work loop, on one thread: items from the drop-oldest input ring (MAVLink messages, zenoh JSON states)
-   -> :class:`service.live.LiveState` -> :meth:`service.pipeline.Pipeline.step` -> the outputs; periodic work
-   (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) between items. Network receive runs on one
-   thread per link; all I/O is at the edges (service/outputs/);
+2. the work: zenoh JSON states from the drop-oldest input ring on the work loop's thread, MAVLink reads on the
+   receive thread they woke (``_handle_direct``), one thread at a time under a work lock ->
+   :class:`service.live.LiveState` -> :meth:`service.pipeline.Pipeline.step` (``step_many`` for a burst) ->
+   the outputs; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work loop.
+   Network receive runs on one thread per link; all I/O is at the edges (service/outputs/);
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
@@ -35,7 +36,7 @@ from service.health import Health, log, set_log_level
 from service.live import LiveState, sample_from_json
 from service.outputs.ring import Ring
 
-#: Input ring size (items between the receive threads and the work thread).
+#: Input ring size (zenoh states between their receive thread and the work loop).
 RING_SIZE = 4096
 #: Most ring items handled as one burst (their samples predicted together, Pipeline.step_many).
 MAX_BURST = 256
@@ -96,8 +97,8 @@ class Daemon:
         from service.pipeline import Pipeline
         from tablegen.table import open_table
 
-        # a receive thread parsing a burst of packets holds the GIL for up to the switch interval (5 ms by
-        # default) while the work thread waits to publish: a shorter one bounds that wait
+        # a thread holds the GIL for up to the switch interval (5 ms by default) while another waits to
+        # publish a prediction: a shorter one bounds that wait
         sys.setswitchinterval(GIL_SWITCH_S)
 
         set_log_level(self.config.health.log_level)
