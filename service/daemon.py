@@ -13,8 +13,8 @@ Lifecycle:
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
-``[daemon] busy_poll = true`` keeps the work thread polling the ring instead of sleeping on it: one core at
-100 %, for machines where a thread that slept between two 50 Hz states resumes slowly (measured on a shared
+``[daemon] busy_poll = true`` keeps the work loop polling the ring (zenoh states) instead of sleeping on it: one
+core at 100 %, for machines where a thread that slept between two states resumes slowly (measured on a shared
 two-core VM: a prediction after 20 ms asleep took 1.2 ms, after 20 ms of polling 0.45 ms; docs/service.md §6).
 
 A prediction is never made from stale data: a stale sample publishes status ``stale`` (once per stale period)
@@ -173,6 +173,7 @@ class Daemon:
         busy = self.config.busy_poll
         while not self.stop_event.is_set():
             if busy:  # no sleep between items (module docstring): one core kept busy, no wake-up cost
+                time.sleep(0)  # a MAVLink receive thread may want the work lock and the interpreter
                 items = self.ring.drain(MAX_BURST)
             else:
                 item = self.ring.get(LOOP_WAIT_S)
