@@ -70,9 +70,10 @@ from scipy.interpolate import CubicSpline
 
 from tablegen.acoustics.fwh import radiate
 from tablegen.acoustics.geometry import Blade, Rotor, load_axes, rotation_chain, surface_panels
-from tablegen.acoustics.metrics import harmonic_levels, level_db
+from tablegen.acoustics.metrics import LEVEL_NAMES, harmonic_levels, level_db
 from tablegen.acoustics.observers import Observers
 from tablegen.errors import ConfigError, InputRangeError
+from tablegen.point import SOURCES, canonical_sources
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.wake.loads import WakeOptions, bvi_acoustic_loads
 from tablegen.wake.maneuver import body_to_tpp, maneuver_blade_loads
@@ -95,10 +96,10 @@ __all__ = [
     "trajectory_from_simulation",
 ]
 
-#: Sources of the time-accurate model, in output order.
-MANEUVER_SOURCES = ("thickness", "loading", "bvi")
+#: Sources of the time-accurate model, in output order (those of a table point).
+MANEUVER_SOURCES = SOURCES
 #: Per-revolution metrics (the seed's Fig. 4.18 panels): OASPL, LF band (BPF 1-6), BVISPL (6-40), dBA.
-METRIC_NAMES = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+METRIC_NAMES = LEVEL_NAMES
 #: Wake models of the bvi loads (ManeuverNoiseSettings.wake).
 WAKE_MODELS = ("quasi-steady", "time-integrated", "table")
 #: BPF harmonics in the levels (the table's, tablegen.point: OASPL and dBA up to 40 x BPF).
@@ -307,11 +308,7 @@ class ManeuverNoiseSettings:
     speed_of_sound: float = 340.294
 
     def __post_init__(self):
-        srcs = tuple(self.sources)
-        if not srcs or any(s not in MANEUVER_SOURCES for s in srcs) or len(set(srcs)) != len(srcs):
-            raise InputRangeError(f"sources: {self.sources!r}; expected distinct names from "
-                                  f"{', '.join(MANEUVER_SOURCES)}")
-        object.__setattr__(self, "sources", tuple(s for s in MANEUVER_SOURCES if s in srcs))
+        object.__setattr__(self, "sources", canonical_sources(self.sources))
         for name in ("n_tau_thickness", "n_tau_loading", "n_tau_bvi", "n_t"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 64 <= v <= 8192 or v % 8:

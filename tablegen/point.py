@@ -45,7 +45,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from tablegen.acoustics.condition import condition_loads, rotor_from_condition
-from tablegen.acoustics.metrics import P_REF, harmonic_levels
+from tablegen.acoustics.metrics import LEVEL_NAMES, P_REF, harmonic_levels
 from tablegen.acoustics.noise import Medium, NoiseResult, PressureHistory, rotor_noise
 from tablegen.acoustics.observers import hub_observers, sphere_grid
 from tablegen.errors import InputRangeError, UserError
@@ -64,6 +64,7 @@ __all__ = [
     "RotorState",
     "SourceLevels",
     "ThicknessField",
+    "canonical_sources",
     "point_noise",
     "table_point",
     "thickness_field",
@@ -71,8 +72,19 @@ __all__ = [
 
 #: Sources of a table point, in the order they are stored.
 SOURCES = ("thickness", "loading", "bvi")
+
+
+def canonical_sources(sources, where: str = "sources") -> tuple:
+    """``sources`` checked (distinct names from :data:`SOURCES`, at least one) and put in :data:`SOURCES`' order;
+    an :class:`InputRangeError` naming ``where`` otherwise."""
+    srcs = tuple(sources)
+    if not srcs or any(s not in SOURCES for s in srcs) or len(set(srcs)) != len(srcs):
+        raise InputRangeError(f"{where}: {sources!r}; expected distinct names from {', '.join(SOURCES)}")
+    return tuple(s for s in SOURCES if s in srcs)
+
+
 #: Scalar metrics per direction and source [dB / dBA].
-METRICS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+METRICS = LEVEL_NAMES
 #: BPF harmonics whose mean square is kept per direction (1..40: the BVISPL band's upper end, seed §1.2).
 N_HARMONICS = 40
 #: Largest number of samples per revolution accepted (memory: 2664 directions x 8192 samples x 8 B is
@@ -177,12 +189,7 @@ class PointSettings:
             raise InputRangeError(f"point settings.wake: {type(self.wake).__name__}; expected a WakeOptions")
         if self.wake.baseline_inflow != self.inflow:
             object.__setattr__(self, "wake", replace(self.wake, baseline_inflow=self.inflow))
-        srcs = tuple(self.sources)
-        if not srcs or any(s not in SOURCES for s in srcs) or len(set(srcs)) != len(srcs):
-            raise InputRangeError(
-                f"point settings.sources: {self.sources!r}; expected distinct names from {', '.join(SOURCES)}"
-            )
-        object.__setattr__(self, "sources", tuple(s for s in SOURCES if s in srcs))
+        object.__setattr__(self, "sources", canonical_sources(self.sources, "point settings.sources"))
         if self.backend not in ("auto", "numba", "numpy"):
             raise InputRangeError(f"point settings.backend: {self.backend!r}; expected 'auto', 'numba' or 'numpy'")
 

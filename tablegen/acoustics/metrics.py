@@ -182,6 +182,10 @@ def noise_metrics(p, dt, bpf, n_harmonics=40, lf=(1, 6), bvi=(6, 40), revolution
     )
 
 
+#: Names of the four levels :func:`harmonic_levels` returns, in its order (the table's and the manoeuvre's metrics).
+LEVEL_NAMES = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+
+
 def harmonic_levels(amplitude, n_blades, revolution_frequency, n_harmonics=40, lf=(1, 6), bvi=(6, 40)):
     """Levels of harmonic noise from the complex bin amplitudes of a one-revolution record (tablegen.point).
 
