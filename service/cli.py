@@ -37,6 +37,8 @@ def _default_config() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from service.state import ALIGNS
+
     parser = argparse.ArgumentParser(
         prog="qsam",
         description="Q-SAM cockpit acoustic advisory service: predicted far-field noise (OASPL, LF, BVISPL, dBA) "
@@ -59,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prediction rate [Hz] (default: the log's attitude rate, at most 50 Hz)")
     p.add_argument("--system-id", type=int, default=None, metavar="ID",
                    help="MAVLink system id of the vehicle (default: the most frequent vehicle heartbeat)")
-    p.add_argument("--align", choices=("interpolate", "extrapolate", "latest"), default="interpolate",
+    p.add_argument("--align", choices=ALIGNS, default="interpolate",
                    help="how each input is brought to the state times: 'interpolate' between its samples before "
                    "and after (default; offline only), or causally as 'qsam run' does: 'extrapolate' along its "
                    "last two samples (the daemon's default) or 'latest' (hold); docs/service.md §6")  # fmt: skip

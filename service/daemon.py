@@ -34,6 +34,7 @@ import time
 
 from service.health import Health, log, set_log_level
 from service.live import LiveState, sample_from_json
+from service.outputs.csv_sink import row
 from service.outputs.ring import Ring
 
 #: Input ring size (zenoh states between their receive thread and the work loop).
@@ -305,8 +306,6 @@ class Daemon:
 
     def _record(self, o, sample, stale: bool) -> None:
         """One row of the ``csv`` sink (service/outputs/csv_sink.py): a prediction, or a stale sample's state."""
-        from service.outputs.csv_sink import row
-
         nan = math.nan
         ins, ex = sample.inputs, sample.extra
         lv, geo = o.get("levels", {}), o.get("geometry", {})

@@ -318,8 +318,7 @@ class Pipeline:
         rho, u, w, q, fx, fz, theta = (col(k) for k in ("rho", "u", "w", "q", "fx", "fz", "theta"))
         omega = col("omega")
         heading, roll = col("heading", 0.0), col("roll", 0.0)
-        track = np.array([float(d["heading"] if d.get("track") is None else d["track"]) if d.get("heading")
-                          is not None or d.get("track") is not None else 0.0 for d in ins])
+        track = np.where(np.isnan(tr := col("track")), heading, tr)  # as step(): the heading where not given
         guess = None
         if self._last is not None and math.isfinite(self._last.a1) and math.isfinite(self._last.lambda_tpp):
             guess = (self._last.a1, self._last.lambda_tpp)
