@@ -93,11 +93,13 @@ class ServiceConfig:
     table_cache_mb: float = 1024.0  # [table] cache_mb: the reader's point cache (qsam run)
     table_preload: bool = True  # [table] preload: fill it at start-up (qsam run)
     busy_poll: bool = False  # [daemon] busy_poll: the work thread polls instead of sleeping (qsam run)
+    #: [daemon] cpu_latency_us: the CPU wake-up latency requested from the kernel (service/realtime.py)
+    cpu_latency_us: int | None = None
 
 
 _SECTIONS = {
     "table": {"path", "aircraft", "cache_mb", "preload"},
-    "daemon": {"busy_poll"},
+    "daemon": {"busy_poll", "cpu_latency_us"},
     "aircraft": {"mass_kg"},
     "reference": {"latitude_deg", "longitude_deg", "altitude_m"},
     "advisories": {"bvispl_on_db", "hysteresis_db", "hold_s", "alpha_step_deg", "ct_step", "min_gain_db"},
@@ -279,9 +281,13 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
         csv = _str("output.csv", csv, "a file path")
     if "csv" in sinks and csv is None:
         raise ConfigError("output.csv: missing; the csv sink needs a file path")
+    daemon = _table(data, "daemon")
+    cpu_latency = daemon.get("cpu_latency_us")
+    if cpu_latency is not None:
+        cpu_latency = _int("daemon.cpu_latency_us", cpu_latency, 0, 1_000_000, "microseconds")
     return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
                          tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload,
-                         _bool("daemon.busy_poll", _table(data, "daemon").get("busy_poll", False)))
+                         _bool("daemon.busy_poll", daemon.get("busy_poll", False)), cpu_latency)
 
 
 def _choice(where, raw, choices):

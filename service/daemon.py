@@ -13,9 +13,10 @@ Lifecycle:
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
-``[daemon] busy_poll = true`` keeps the work loop polling the ring (zenoh states) instead of sleeping on it: one
-core at 100 %, for machines where a thread that slept between two states resumes slowly (measured on a shared
-two-core VM: a prediction after 20 ms asleep took 1.2 ms, after 20 ms of polling 0.45 ms; docs/service.md §6).
+Two settings trade CPU time for latency on machines where a thread that slept between two states resumes on
+cold caches (docs/service.md §6): ``[daemon] cpu_latency_us`` asks the kernel to keep the CPUs out of deep idle
+states (service/realtime.py); ``[daemon] busy_poll = true`` keeps the work loop polling the ring (zenoh states)
+instead of sleeping on it (one core at 100 %).
 
 A prediction is never made from stale data: a stale sample publishes status ``stale`` (once per stale period)
 and no prediction; so does the loss of every input for ``[mavlink] stale_after_s``. The first fresh sample
@@ -92,6 +93,7 @@ class Daemon:
         self.latest = None  # (output dict, sample) of the latest prediction
         self._last_zenoh_t = -math.inf
         self.prometheus_port = None
+        self.cpu_latency = None  # the PM QoS request of [daemon] cpu_latency_us, while it is held
 
     # ------------------------------------------------------------------ start-up
     def start(self) -> None:
@@ -123,6 +125,7 @@ class Daemon:
         except Exception:
             self.close()
             raise
+        self._request_cpu_latency()  # last: a refused start-up holds no request
         # what start-up made (modules, the table cache, the sessions) lives as long as the daemon: out of the
         # cyclic collector's way, so that its passes over the work loop's short-lived objects stay short
         gc.collect()
@@ -130,7 +133,20 @@ class Daemon:
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
             zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,
-            table_preload=preload)  # fmt: skip
+            table_preload=preload, busy_poll=self.config.busy_poll,
+            cpu_latency_us=self.cpu_latency.microseconds if self.cpu_latency else None)  # fmt: skip
+
+    def _request_cpu_latency(self) -> None:
+        """``[daemon] cpu_latency_us``: the kernel's CPU latency request (service/realtime.py), held until
+        :meth:`close`; where it cannot be made, a warning says why and the daemon runs without it."""
+        us = self.config.cpu_latency_us
+        if us is None:
+            return
+        from service.realtime import request_cpu_latency
+
+        self.cpu_latency, why = request_cpu_latency(us)
+        if self.cpu_latency is None:
+            log("cpu_latency_not_requested", "warning", cpu_latency_us=us, reason=why)
 
     def _gcs_desc(self):
         if self.gcs is None:
@@ -395,6 +411,9 @@ class Daemon:
         if self.table is not None:
             self.table.close()
             self.table = None
+        if self.cpu_latency is not None:
+            self.cpu_latency.close()
+            self.cpu_latency = None
         log("stopped", seconds=round(time.monotonic() - t0, 3), health=self.health.snapshot())
 
 

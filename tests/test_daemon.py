@@ -65,6 +65,9 @@ stale_after_s = 0.5
 
 [health]
 prometheus_port = {self.pport}
+
+[daemon]
+cpu_latency_us = 0
 """)
         self.replay_csv = tmp / "replay.csv"
         # the daemon's default align = "extrapolate" is causal; the replay with the same rule gives its state
@@ -288,6 +291,23 @@ def test_bad_input_is_counted_skipped_and_memory_stays_flat(live):
     n0 = len(live.preds)
     live.send(live.packets, rate_hz=1000)
     live.wait(lambda: len(live.preds) > n0 + 50, 20, "predictions after the fuzz")
+
+
+def test_the_cpu_latency_request_is_held_or_its_refusal_logged(live):
+    """``[daemon] cpu_latency_us = 0`` (service/realtime.py): held while the daemon runs where the device can be
+    opened, otherwise one warning with the reason, and the daemon runs either way."""
+    log = [json.loads(line) for line in live.log().splitlines() if line.startswith("{")]
+    started = next(r for r in log if r["event"] == "started")
+    refused = [r for r in log if r["event"] == "cpu_latency_not_requested"]
+    from service.realtime import DEVICE
+
+    if os.access(DEVICE, os.R_OK | os.W_OK):
+        assert started["cpu_latency_us"] == 0 and not refused
+        with open(DEVICE, "rb") as f:
+            assert int.from_bytes(f.read(4), sys.byteorder, signed=True) == 0
+    else:
+        assert started["cpu_latency_us"] is None and len(refused) == 1 and DEVICE in refused[0]["reason"]
+    assert live.proc.poll() is None
 
 
 def test_sigterm_stops_within_2_s_and_the_token_disappears(live):

@@ -1,0 +1,46 @@
+"""The kernel's CPU latency request of ``[daemon] cpu_latency_us`` (service/realtime.py), on the real device
+where this machine lets the test open it."""
+
+from __future__ import annotations
+
+import os
+import struct
+
+import pytest
+
+from service.realtime import DEVICE, request_cpu_latency
+
+
+def _current() -> int:
+    """The kernel's current CPU latency target [us] (reading the device gives it)."""
+    with open(DEVICE, "rb") as f:
+        return struct.unpack("=i", f.read(4))[0]
+
+
+@pytest.mark.skipif(not os.access(DEVICE, os.R_OK | os.W_OK),
+                    reason=f"{DEVICE} cannot be opened here (needs root or a udev rule)")
+def test_the_request_holds_while_open_and_ends_with_close():
+    before = _current()
+    req, why = request_cpu_latency(3)
+    assert req is not None and why == ""
+    try:
+        assert _current() <= 3  # the kernel's target is the smallest request held
+    finally:
+        req.close()
+    assert _current() == before
+    req.close()  # twice is harmless
+
+
+def test_a_missing_or_wrong_device_is_a_reason_not_an_exception(tmp_path):
+    req, why = request_cpu_latency(0, str(tmp_path / "no-such-device"))
+    assert req is None and "does not exist" in why and "no-such-device" in why
+    req, why = request_cpu_latency(0, str(tmp_path))  # a directory
+    assert req is None and str(tmp_path) in why
+    locked = tmp_path / "locked"
+    locked.write_bytes(b"")
+    locked.chmod(0o400)
+    req, why = request_cpu_latency(0, str(locked))
+    if os.geteuid() != 0:  # root may write a read-only file
+        assert req is None and "permission denied" in why and "udev" in why
+    elif req is not None:
+        req.close()
