@@ -17,7 +17,7 @@ It needs a table: ``--table FILE`` (e.g. tests' small grid, or ``tablegen build 
 printed line is a JSON object.
 
     .venv/bin/python bench/bench_latency.py --table out/quick.h5 [--rate 5000 --seconds 20] [--long]
-        [--ping-gap-ms 20] [--busy-poll] [--cpu-latency-us 0] [--daemon-cpu N] [--maneuver NAME]
+        [--ping-gap-ms 20] [--busy-poll] [--no-prewarm] [--cpu-latency-us 0] [--daemon-cpu N] [--maneuver NAME]
 """
 
 from __future__ import annotations
@@ -117,6 +117,8 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
     ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
+    ap.add_argument("--no-prewarm", action="store_true",
+                    help="the daemon with [daemon] prewarm = false (no rehearsal before a periodic MAVLink state)")
     ap.add_argument("--cpu-latency-us", type=int, default=None, metavar="US",
                     help="the daemon with [daemon] cpu_latency_us = US (the kernel's CPU latency request; "
                     "service/realtime.py)")
@@ -154,6 +156,7 @@ def main(argv=None):
     zport, mport = free_ports(2)
     cfg = tmp / "service.toml"
     busy = "\n[daemon]\n" + ("busy_poll = true\n" if args.busy_poll else "") + (
+        "prewarm = false\n" if args.no_prewarm else "") + (
         f"cpu_latency_us = {args.cpu_latency_us}\n" if args.cpu_latency_us is not None else "")
     cfg.write_text(CONFIG.format(zport=zport, ring=65536) + busy)
     tlog = tmp / "cc.tlog"
@@ -271,7 +274,9 @@ def main(argv=None):
         except ValueError:
             continue
         if ev.get("event") == "started":
-            res["daemon"] = {"busy_poll": ev.get("busy_poll"), "cpu_latency_us": ev.get("cpu_latency_us")}
+            res["daemon"] = {k: ev.get(k) for k in ("busy_poll", "prewarm", "cpu_latency_us")}
+        elif ev.get("event") == "stopped":
+            res["daemon_rehearsals"] = ev.get("health", {}).get("rehearsals")
         elif ev.get("event") == "cpu_latency_not_requested":
             res.setdefault("warnings", []).append(ev.get("reason"))
     for k, v in res.items():

@@ -95,11 +95,12 @@ class ServiceConfig:
     busy_poll: bool = False  # [daemon] busy_poll: the work thread polls instead of sleeping (qsam run)
     #: [daemon] cpu_latency_us: the CPU wake-up latency requested from the kernel (service/realtime.py)
     cpu_latency_us: int | None = None
+    prewarm: bool = True  # [daemon] prewarm: rehearse before a periodic MAVLink state is due (service/daemon.py)
 
 
 _SECTIONS = {
     "table": {"path", "aircraft", "cache_mb", "preload"},
-    "daemon": {"busy_poll", "cpu_latency_us"},
+    "daemon": {"busy_poll", "cpu_latency_us", "prewarm"},
     "aircraft": {"mass_kg"},
     "reference": {"latitude_deg", "longitude_deg", "altitude_m"},
     "advisories": {"bvispl_on_db", "hysteresis_db", "hold_s", "alpha_step_deg", "ct_step", "min_gain_db"},
@@ -287,7 +288,8 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
         cpu_latency = _int("daemon.cpu_latency_us", cpu_latency, 0, 1_000_000, "microseconds")
     return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
                          tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload,
-                         _bool("daemon.busy_poll", daemon.get("busy_poll", False)), cpu_latency)
+                         _bool("daemon.busy_poll", daemon.get("busy_poll", False)), cpu_latency,
+                         _bool("daemon.prewarm", daemon.get("prewarm", True)))
 
 
 def _choice(where, raw, choices):

@@ -13,10 +13,11 @@ Lifecycle:
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
-Two settings trade CPU time for latency on machines where a thread that slept between two states resumes on
-cold caches (docs/service.md §6): ``[daemon] cpu_latency_us`` asks the kernel to keep the CPUs out of deep idle
-states (service/realtime.py); ``[daemon] busy_poll = true`` keeps the work loop polling the ring (zenoh states)
-instead of sleeping on it (one core at 100 %).
+Three settings trade CPU time for latency on machines where a thread that slept between two states resumes on
+cold caches (docs/service.md §6): ``[daemon] prewarm`` (default on) rehearses the last MAVLink prediction just
+before the next periodic state is due (:class:`Prewarm`); ``[daemon] cpu_latency_us`` asks the kernel to keep
+the CPUs out of deep idle states (service/realtime.py); ``[daemon] busy_poll = true`` keeps the work loop
+polling the ring (zenoh states) instead of sleeping on it (one core at 100 %).
 
 A prediction is never made from stale data: a stale sample publishes status ``stale`` (once per stale period)
 and no prediction; so does the loss of every input for ``[mavlink] stale_after_s``. The first fresh sample
@@ -32,6 +33,7 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 
 from service.health import Health, log, set_log_level
 from service.live import LiveState, sample_from_json
@@ -46,6 +48,70 @@ LOOP_WAIT_S = 0.05
 #: The interpreter's thread switch interval while the daemon runs [s] (Python's default is 5 ms).
 GIL_SWITCH_S = 2e-4
 STATUS_PERIOD_S = 1.0
+
+
+class Prewarm:
+    """``[daemon] prewarm``: rehearse the last MAVLink prediction just before the next one is due.
+
+    On a machine whose idle CPUs lose their caches (docs/service.md §6: a virtual machine's halted vCPU), the
+    first prediction after 20 ms asleep ran 4-7x slower than back to back. A periodic input (the 50 Hz
+    ATTITUDE) says when the next state will come: :data:`LEAD_S` before it, the receive thread decodes the last
+    state's packet on a spare parser, builds the last sample again (:meth:`service.live.LiveState.peek`),
+    predicts it (:meth:`service.pipeline.Pipeline.rehearse`, which keeps the advisories and the solver's warm
+    start as they were) and encodes its JSON, publishing nothing; then it polls the link until the packet
+    comes, at most :data:`WINDOW_S` after it was due. The cost is one more prediction and at most
+    ``LEAD_S + WINDOW_S`` of polling per period (about 10-20 % of a core at 50 Hz).
+
+    The period is the median gap between the last :data:`HISTORY` MAVLink predictions; none is assumed when
+    it is outside :data:`PERIOD_RANGE_S` or the input has been silent for two periods.
+    """
+
+    LEAD_S = 0.002
+    WINDOW_S = 0.002
+    HISTORY = 16
+    PERIOD_RANGE_S = (0.005, 0.25)
+
+    def __init__(self, daemon):
+        self.daemon = daemon
+        self.lead_s, self.window_s = self.LEAD_S, self.WINDOW_S
+        self.recv: deque = deque(maxlen=self.HISTORY + 1)
+        self.period = None
+        self.last = None  # (payload, sample) of the last MAVLink prediction
+
+    def predicted(self, recv: float, payload, sample) -> None:
+        """A MAVLink prediction was published (work lock held): its receive time and what made it."""
+        self.recv.append(recv)
+        self.last = (payload, sample)
+        r = self.recv
+        if len(r) >= 4:
+            gaps = sorted(r[i + 1] - r[i] for i in range(len(r) - 1))
+            p = gaps[len(gaps) // 2]
+            lo, hi = self.PERIOD_RANGE_S
+            self.period = p if lo <= p <= hi else None
+
+    def next_due(self):
+        """When the next periodic state should come [perf_counter s], or None."""
+        p = self.period
+        if p is None or not self.recv:
+            return None
+        due = self.recv[-1] + p
+        return due if time.perf_counter() < due + 2 * p else None
+
+    def rehearse(self) -> None:
+        d, last = self.daemon, self.last
+        if last is None or d.mav_in is None:
+            return
+        payload, sample = last
+        with d._work_lock:
+            try:
+                d.mav_in.rehearse_decode(payload)
+                s = d.live.peek(sample.t)
+                if not s.stale:
+                    json.dumps(prediction_json(d.pipe.rehearse(s.t, **s.inputs), s))
+                with d.health.lock:
+                    d.health.rehearsals += 1
+            except Exception as exc:  # a rehearsal never stops the daemon
+                log("prewarm_failed", "debug", error=repr(exc))
 
 
 def _num(x, nd=6):
@@ -94,6 +160,8 @@ class Daemon:
         self._last_zenoh_t = -math.inf
         self.prometheus_port = None
         self.cpu_latency = None  # the PM QoS request of [daemon] cpu_latency_us, while it is held
+        self.prewarm = Prewarm(self) if config.prewarm else None
+        self._payload = None  # the MAVLink read whose samples are being predicted
 
     # ------------------------------------------------------------------ start-up
     def start(self) -> None:
@@ -133,7 +201,7 @@ class Daemon:
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
             zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,
-            table_preload=preload, busy_poll=self.config.busy_poll,
+            table_preload=preload, busy_poll=self.config.busy_poll, prewarm=self.prewarm is not None,
             cpu_latency_us=self.cpu_latency.microseconds if self.cpu_latency else None)  # fmt: skip
 
     def _request_cpu_latency(self) -> None:
@@ -160,8 +228,8 @@ class Daemon:
         sysid = cfg.mavlink.system_id or 1
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
-            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health,
-                                                    handler=self._handle_direct).start()
+            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health, handler=self._handle_direct,
+                                                    prewarm=self.prewarm).start()  # fmt: skip
         if self.gcs_url:
             self.gcs_conn = mavlink_link.connect(self.gcs_url, sysid)
             self.gcs = mavlink_link.GroundStation(self.gcs_conn)
@@ -255,6 +323,7 @@ class Daemon:
         kind, recv, payload = item
         self.last_input_perf = recv
         if kind == "mavlink":
+            self._payload = payload
             return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg)]
         try:
             obj = json.loads(payload)
@@ -303,6 +372,8 @@ class Daemon:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
+        if link == "mavlink" and self.prewarm is not None:
+            self.prewarm.predicted(recv, self._payload, sample)
         if self.csv is not None and self.csv.due(sample.t):
             self._record(out, sample, stale=False)
         for ev in out["events"]:

@@ -362,6 +362,15 @@ class LiveState:
         self._pending.clear()
         return out
 
+    def peek(self, t: float) -> LiveSample:
+        """:meth:`sample` without its effect (the velocity kept for the next derived specific force): the
+        daemon's pre-warm (service/daemon.py)."""
+        prev = self._prev_velocity
+        try:
+            return self.sample(t)
+        finally:
+            self._prev_velocity = prev
+
     def sample(self, t: float) -> LiveSample:
         """The state at ``t`` (module docstring), as :func:`service.state.build_state` would build it."""
         tmo, S = self.tmo, self.series

@@ -270,6 +270,18 @@ class Pipeline:
         return out
 
 
+    def rehearse(self, t, **inputs) -> dict:
+        """:meth:`step` without its effects: the advisory states and the solver's warm start are as before, so
+        the next :meth:`step` gives what it would have given without this call (tests/test_pipeline_live.py).
+        The daemon's pre-warm (service/daemon.py) runs it just before a periodic input's next sample is due,
+        so that the sample's own prediction finds the code and the data in the caches."""
+        adv, last = self._adv, self._last
+        self._adv = dict(adv)  # AdvisoryState is immutable: a new dict keeps the old states
+        try:
+            return self.step(t, **inputs)
+        finally:
+            self._adv, self._last = adv, last
+
     def _map(self, t, *, rho, u, w, q, fx, fz, omega=None, theta0=None, B1=None):
         tp = map_sample(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1,
                         previous=self._last)  # fmt: skip

@@ -200,6 +200,9 @@ def test_live_mavlink_gives_the_replay_predictions_and_the_ground_station_messag
     assert all(len(n) <= 10 for n in names)
     texts = [m.text for m in live.gcs_msgs if m.get_type() == "STATUSTEXT"]
     assert len(texts) >= 1 and texts[0].startswith("BVI toward 30 deg below ahead high")
+    # the pre-warm ([daemon] prewarm, on by default) rehearsed before most of those ATTITUDEs (about 12 ms apart)
+    # and changed none of the predictions above
+    live.wait(lambda: live.status[-1]["health"]["rehearsals"] > len(fresh) // 2, 5, "the pre-warm's rehearsals")
     assert live.spheres and len(live.spheres[-1]["levels_db"]) == 24  # 15 deg sphere: 24 azimuths
 
 

@@ -110,6 +110,16 @@ def test_without_an_accelerometer_the_specific_force_is_derived_from_the_velocit
     good = np.isfinite(st.fz)
     assert good[2:].all()
     assert np.max(np.abs(st.fz[good] - measured.fz[good])) < 1.0  # m/s^2, of about 9.8
+    # the daemon's pre-warm peeks at the last sample before each next one: it changes nothing that follows
+    from service.live import LiveState
+
+    peeking, peeked = LiveState(aircraft=load_aircraft(), align="extrapolate"), []
+    for m in msgs:
+        got = peeking.add_message(m)
+        peeked += got
+        for smp in got:
+            assert peeking.peek(smp.t).inputs.keys() == smp.inputs.keys()
+    assert [s.inputs for s in peeked] == [s.inputs for s in samples[:len(peeked)]] and len(peeked) > 100
 
 
 def test_latest_mode_holds_inputs_without_waiting(tlog):

@@ -90,3 +90,29 @@ def test_a_burst_gives_the_predictions_of_one_sample_at_a_time(replay_table, sam
             [(e.kind, e.observer, e.time) for e in b["events"]]
     assert with_levels > 100
     assert any(a["events"] for a in ref)  # the ground microphone's advisory is raised in the pull-up
+
+
+def test_a_rehearsal_changes_nothing_that_follows(replay_table, samples, tmp_path):
+    """The daemon's pre-warm runs ``Pipeline.rehearse`` on the last sample (and here also on a loud one, which
+    would raise the ground microphone's advisory) before each next sample: every following ``step`` gives
+    exactly what it gives without the rehearsals (the advisory states and the solver's warm start kept)."""
+    t1, plain = _pipeline(replay_table, tmp_path)
+    t2, warmed = _pipeline(replay_table, tmp_path)
+    try:
+        ref = [plain.step(s.t, **s.inputs) for s in samples]
+        loud = max(range(len(ref)), key=lambda i: max((lv["bvispl_db"] for lv in ref[i]["levels"].values()),
+                                                      default=-1.0))  # fmt: skip
+        got = []
+        for i, s in enumerate(samples):
+            if i:
+                warmed.rehearse(samples[i - 1].t, **samples[i - 1].inputs)
+                warmed.rehearse(samples[loud].t, **samples[loud].inputs)
+            got.append(warmed.step(s.t, **s.inputs))
+    finally:
+        t1.close()
+        t2.close()
+    assert any(a["events"] for a in ref)
+    for a, b in zip(ref, got, strict=True):
+        assert {k: v for k, v in a.items() if k != "events"} == {k: v for k, v in b.items() if k != "events"}
+        assert [(e.kind, e.observer, e.time, e.level_db) for e in a["events"]] == \
+            [(e.kind, e.observer, e.time, e.level_db) for e in b["events"]]

@@ -34,10 +34,11 @@ def test_shipped_configuration_loads_in_si():
     assert school.down == pytest.approx(-5.0)
     assert cfg.thresholds == {"school": 75.0}
     assert cfg.propagation.pressure == pytest.approx(101325.0) and cfg.propagation.temperature == 288.15
-    assert cfg.busy_poll is False and cfg.cpu_latency_us is None  # opt-in (docs/service.md §6)
+    assert cfg.busy_poll is False and cfg.prewarm is True and cfg.cpu_latency_us == 0  # docs/service.md §6
     d = base()
-    d["daemon"]["cpu_latency_us"] = 0
-    assert service_config_from_dict(d).cpu_latency_us == 0
+    del d["daemon"]
+    dflt = service_config_from_dict(d)  # without a [daemon] table: pre-warm on, no kernel request, no polling
+    assert dflt.prewarm is True and dflt.cpu_latency_us is None and dflt.busy_poll is False
 
 
 @pytest.mark.parametrize(("edit", "expected"), [
@@ -58,6 +59,7 @@ def test_shipped_configuration_loads_in_si():
     (lambda d: d.update(daemon={"busy_poll": 1}), "daemon.busy_poll: 1; expected true or false"),
     (lambda d: d.update(daemon={"cpu_latency_us": -1}), "daemon.cpu_latency_us: -1; expected an integer from 0"),
     (lambda d: d.update(daemon={"cpu_latency_us": 0.5}), "daemon.cpu_latency_us: 0.5; expected an integer"),
+    (lambda d: d.update(daemon={"prewarm": "yes"}), "daemon.prewarm: 'yes'; expected true or false"),
     (lambda d: d["table"].update(cache_mb=0), "table.cache_mb: 0 is outside"),
     (lambda d: d["mavlink"].update(align="cubic"), "mavlink.align: 'cubic'; expected one of interpolate, extrapolate"),
 ])

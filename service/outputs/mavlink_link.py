@@ -68,6 +68,11 @@ class MavlinkInput:
     already waiting on the link, to it at once: the prediction is made on this thread, which the packet has
     just woken, instead of waking a second thread (a hand-off of 0.2-0.4 ms on the VM measured in
     docs/service.md §6). Without one, items go into the ``ring``. The receive time is the read's.
+
+    With a ``prewarm`` (the daemon's, ``[daemon] prewarm``), the thread wakes ``prewarm.lead_s`` before the
+    next periodic state is due (``prewarm.next_due()``, a ``perf_counter`` time, or None), runs
+    ``prewarm.rehearse()`` once and then polls the link, instead of sleeping, until the packet comes or
+    ``prewarm.window_s`` after it was due; the prediction then runs on a thread and caches that are warm.
     """
 
     #: Largest read from a stream link [bytes] (a datagram is read whole).
@@ -76,15 +81,18 @@ class MavlinkInput:
     #: Most reads taken together when packets are waiting (a burst: predicted together by the handler).
     BURST = 256
 
-    def __init__(self, conn, ring, health, name: str = "mavlink", handler=None):
+    def __init__(self, conn, ring, health, name: str = "mavlink", handler=None, prewarm=None):
         self.conn, self.ring, self.health, self.name = conn, ring, health, name
         self.handler = handler
+        self.prewarm = prewarm
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, name=f"rx-{name}", daemon=True)
         mu = mavutil()
         self.mavlink = mu.mavlink
         self.parser = mu.mavlink.MAVLink(None)
         self.parser.robust_parsing = True
+        self._spare = mu.mavlink.MAVLink(None)  # for rehearsals: the link's parser state is left alone
+        self._spare.robust_parsing = True
 
     def start(self):
         self.thread.start()
@@ -92,9 +100,24 @@ class MavlinkInput:
 
     def _run(self):
         conn = self.conn
+        warmed = None  # the due time last rehearsed for
         while not self._stop.is_set():
+            wait = 0.1
+            if self.prewarm is not None:
+                due = self.prewarm.next_due()
+                if due is not None:
+                    now = time.perf_counter()
+                    if now < due - self.prewarm.lead_s:
+                        wait = min(wait, due - self.prewarm.lead_s - now)
+                    elif now < due + self.prewarm.window_s:
+                        if warmed != due:
+                            warmed = due
+                            self.prewarm.rehearse()
+                        wait = 0.0
             try:
-                if not conn.select(0.1):
+                if not conn.select(wait):
+                    if wait == 0.0:
+                        time.sleep(0)  # polling: let the other threads have the interpreter
                     continue
                 data = conn.recv(self.READ_BYTES)
             except Exception as exc:
@@ -141,6 +164,13 @@ class MavlinkInput:
         if len(good) < len(msgs):
             self.health.reject("bad_packet", len(msgs) - len(good))
         return good
+
+    def rehearse_decode(self, data: bytes) -> list:
+        """Decode ``data`` as :meth:`decode` does, on a spare parser and without counting (a rehearsal)."""
+        try:
+            return self._spare.parse_buffer(bytearray(data)) or []
+        except (self.mavlink.MAVError, IndexError, ValueError, TypeError, UnicodeDecodeError, struct.error):
+            return []
 
     def stop(self):
         self._stop.set()
