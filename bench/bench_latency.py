@@ -13,11 +13,17 @@
 - **sustained**: JSON states at ``--rate`` Hz for ``--seconds`` s (``--long``: 600 s at 5 kHz): states sent,
   received by the daemon, predictions out, drops, and the daemon's RSS at the start and the end.
 
+The daemon runs with the latency settings of configs/service.toml (``[daemon] prewarm = true``,
+``cpu_latency_us = 0``) unless ``--no-prewarm`` / ``--no-cpu-latency``; ``--baseline`` then repeats the two
+latency runs with a second daemon without any of them, in the same process, and prints the ratios
+(``*_vs_baseline``).
+
 It needs a table: ``--table FILE`` (e.g. tests' small grid, or ``tablegen build --grid quick``). The last
 printed line is a JSON object.
 
     .venv/bin/python bench/bench_latency.py --table out/quick.h5 [--rate 5000 --seconds 20] [--long]
-        [--ping-gap-ms 20] [--busy-poll] [--no-prewarm] [--cpu-latency-us 0] [--daemon-cpu N] [--maneuver NAME]
+        [--ping-gap-ms 20] [--busy-poll] [--no-prewarm] [--no-cpu-latency] [--baseline] [--daemon-cpu N]
+        [--maneuver NAME]
 """
 
 from __future__ import annotations
@@ -118,10 +124,14 @@ def main(argv=None):
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
     ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
     ap.add_argument("--no-prewarm", action="store_true",
-                    help="the daemon with [daemon] prewarm = false (no rehearsal before a periodic MAVLink state)")
-    ap.add_argument("--cpu-latency-us", type=int, default=None, metavar="US",
-                    help="the daemon with [daemon] cpu_latency_us = US (the kernel's CPU latency request; "
-                    "service/realtime.py)")
+                    help="the daemon with [daemon] prewarm = false (no rehearsal before a periodic state)")
+    ap.add_argument("--cpu-latency-us", type=int, default=0, metavar="US",
+                    help="[daemon] cpu_latency_us, the kernel's CPU latency request (service/realtime.py; default 0 "
+                    "as in configs/service.toml)")
+    ap.add_argument("--no-cpu-latency", action="store_true", help="the daemon without [daemon] cpu_latency_us")
+    ap.add_argument("--baseline", action="store_true",
+                    help="then the zenoh and MAVLink latency runs again with a daemon without the latency settings "
+                    "(no pre-warm, no CPU latency request, no polling), for the ratios")
     ap.add_argument("--daemon-cpu", type=int, default=None, metavar="N",
                     help="pin the daemon to CPU N and this process to the others (a dedicated core)")
     args = ap.parse_args(argv)
@@ -153,16 +163,39 @@ def main(argv=None):
     echo.close()
 
     tmp = Path(tempfile.mkdtemp(prefix="qsam-bench-"))
-    zport, mport = free_ports(2)
-    cfg = tmp / "service.toml"
-    busy = "\n[daemon]\n" + ("busy_poll = true\n" if args.busy_poll else "") + (
-        "prewarm = false\n" if args.no_prewarm else "") + (
-        f"cpu_latency_us = {args.cpu_latency_us}\n" if args.cpu_latency_us is not None else "")
-    cfg.write_text(CONFIG.format(zport=zport, ring=65536) + busy)
     tlog = tmp / "cc.tlog"
     subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
                     str(REPO / "configs" / "maneuvers" / f"{args.maneuver}.toml"), "--out", str(tlog)],
                    check=True, capture_output=True, cwd=REPO)  # fmt: skip
+    settings = {"busy_poll": args.busy_poll, "prewarm": not args.no_prewarm,
+                "cpu_latency_us": None if args.no_cpu_latency else args.cpu_latency_us}
+    res.update(daemon_run(args, tmp / "configured", tlog, settings, sustained=True))
+    if args.baseline:
+        # the same latency runs, the same process, a daemon without the latency settings: the ratios
+        base = daemon_run(args, tmp / "baseline", tlog, {"busy_poll": False, "prewarm": False,
+                                                          "cpu_latency_us": None}, sustained=False)  # fmt: skip
+        res["baseline"] = base
+        for k in ("zenoh_daemon_internal", "mavlink_daemon_internal"):
+            if res.get(k) and base.get(k):
+                res[f"{k}_p99_vs_baseline"] = round(res[k]["p99_ms"] / base[k]["p99_ms"], 3)
+                res[f"{k}_p50_vs_baseline"] = round(res[k]["p50_ms"] / base[k]["p50_ms"], 3)
+    for k, v in res.items():
+        print(f"{k}: {v}")
+    print(json.dumps(res))
+
+
+def daemon_run(args, tmp, tlog, settings, sustained):
+    """One daemon (``settings`` its [daemon] table) through the zenoh latency, the MAVLink latency and, with
+    ``sustained``, the sustained-rate phases; what it measured and what it ran with."""
+    import zenoh
+
+    tmp.mkdir(parents=True)
+    res = {}
+    zport, mport = free_ports(2)
+    cfg = tmp / "service.toml"
+    table = "\n[daemon]\n" + "".join(f"{k} = {str(v).lower()}\n" for k, v in settings.items() if v is not None)
+    cfg.write_text(CONFIG.format(zport=zport, ring=65536) + table)
+
     pin = None
     if args.daemon_cpu is not None:
         cpu = args.daemon_cpu
@@ -175,6 +208,7 @@ def main(argv=None):
     proc = subprocess.Popen([sys.executable, "-m", "service.cli", "run", "--config", str(cfg), "--table",
                              args.table, "--mavlink", f"udpin:127.0.0.1:{mport}"], cwd=REPO,
                             stderr=open(tmp / "daemon.log", "w"), preexec_fn=pin)  # fmt: skip
+    z = None
     try:
         z = zenoh.open(zconf(connect=[f"tcp/127.0.0.1:{zport}"]))
         status = []
@@ -230,6 +264,8 @@ def main(argv=None):
         h = health()
         res["mavlink_predictions"] = preds["n"] - n0
         res["mavlink_daemon_internal"] = h["latency_by_link"].get("mavlink")
+        if not sustained:
+            return res
         # sustained rate
         h0 = health()
         rss0 = rss_kb(proc.pid)
@@ -264,10 +300,16 @@ def main(argv=None):
                             # RSS at tenths of the run (a flat second half: no leak, only the rings filling)
                             "rss_kb_tenths": [samples_rss[min(len(samples_rss) - 1, round(k * len(samples_rss) / 10))]
                                               for k in range(1, 11)] if samples_rss else []}  # fmt: skip
-        z.close()
     finally:
+        if z is not None:
+            z.close()
         proc.terminate()
         proc.wait(10)
+        _daemon_log(tmp, res)
+    return res
+
+
+def _daemon_log(tmp, res):
     for line in (tmp / "daemon.log").read_text().splitlines():  # what the daemon ran with (its start-up log)
         try:
             ev = json.loads(line)
@@ -279,9 +321,6 @@ def main(argv=None):
             res["daemon_rehearsals"] = ev.get("health", {}).get("rehearsals")
         elif ev.get("event") == "cpu_latency_not_requested":
             res.setdefault("warnings", []).append(ev.get("reason"))
-    for k, v in res.items():
-        print(f"{k}: {v}")
-    print(json.dumps(res))
 
 
 if __name__ == "__main__":

@@ -14,8 +14,8 @@ Lifecycle:
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
 Three settings trade CPU time for latency on machines where a thread that slept between two states resumes on
-cold caches (docs/service.md §6): ``[daemon] prewarm`` (default on) rehearses the last MAVLink prediction just
-before the next periodic state is due (:class:`Prewarm`); ``[daemon] cpu_latency_us`` asks the kernel to keep
+cold caches (docs/service.md §6): ``[daemon] prewarm`` (default on) rehearses a link's last prediction just
+before its next periodic state is due (:class:`Prewarm`); ``[daemon] cpu_latency_us`` asks the kernel to keep
 the CPUs out of deep idle states (service/realtime.py); ``[daemon] busy_poll = true`` keeps the work loop
 polling the ring (zenoh states) instead of sleeping on it (one core at 100 %).
 
@@ -51,35 +51,39 @@ STATUS_PERIOD_S = 1.0
 
 
 class Prewarm:
-    """``[daemon] prewarm``: rehearse the last MAVLink prediction just before the next one is due.
+    """``[daemon] prewarm``: rehearse the last prediction of a link just before its next state is due.
 
     On a machine whose idle CPUs lose their caches (docs/service.md §6: a virtual machine's halted vCPU), the
     first prediction after 20 ms asleep ran 4-7x slower than back to back. A periodic input (the 50 Hz
-    ATTITUDE) says when the next state will come: :data:`LEAD_S` before it, the receive thread decodes the last
-    state's packet on a spare parser, builds the last sample again (:meth:`service.live.LiveState.peek`),
-    predicts it (:meth:`service.pipeline.Pipeline.rehearse`, which keeps the advisories and the solver's warm
-    start as they were) and encodes its JSON, publishing nothing; then it polls the link until the packet
-    comes, at most :data:`WINDOW_S` after it was due. The cost is one more prediction and at most
-    ``LEAD_S + WINDOW_S`` of polling per period (about 10-20 % of a core at 50 Hz).
+    ATTITUDE, a 50 Hz zenoh state) says when the next state will come. :data:`LEAD_S` before it, the thread
+    that will take the state (the MAVLink receive thread, or the work loop for zenoh) rehearses the last one:
+    it decodes its packet again (a spare MAVLink parser, or ``json.loads``), builds its sample again
+    (:meth:`service.live.LiveState.peek`, or :func:`service.live.sample_from_json`), predicts it
+    (:meth:`service.pipeline.Pipeline.rehearse`, which keeps the advisories and the solver's warm start as they
+    were) and encodes its JSON, publishing nothing. Then it polls, instead of sleeping, until the state comes,
+    at most :data:`WINDOW_S` after it was due. The cost is one more prediction and at most
+    ``LEAD_S + WINDOW_S`` of polling per period (10-20 % of a core at 50 Hz).
 
-    The period is the median gap between the last :data:`HISTORY` MAVLink predictions; none is assumed when
-    it is outside :data:`PERIOD_RANGE_S` or the input has been silent for two periods.
+    The period is the median gap between the link's last :data:`HISTORY` predictions; none is assumed when it
+    is outside :data:`PERIOD_RANGE_S` or the input has been silent for two periods.
     """
 
-    LEAD_S = 0.002
+    LEAD_S = 0.003
     WINDOW_S = 0.002
     HISTORY = 16
     PERIOD_RANGE_S = (0.005, 0.25)
 
-    def __init__(self, daemon):
-        self.daemon = daemon
+    def __init__(self, daemon, link: str):
+        self.daemon, self.link = daemon, link
         self.lead_s, self.window_s = self.LEAD_S, self.WINDOW_S
         self.recv: deque = deque(maxlen=self.HISTORY + 1)
         self.period = None
-        self.last = None  # (payload, sample) of the last MAVLink prediction
+        self.last = None  # (payload, sample) of the link's last prediction
+        self._warmed = None  # the due time last rehearsed for
+        self.clock = time.perf_counter  # the receive times' clock
 
     def predicted(self, recv: float, payload, sample) -> None:
-        """A MAVLink prediction was published (work lock held): its receive time and what made it."""
+        """A prediction of this link was published (work lock held): its receive time and what made it."""
         self.recv.append(recv)
         self.last = (payload, sample)
         r = self.recv
@@ -95,23 +99,44 @@ class Prewarm:
         if p is None or not self.recv:
             return None
         due = self.recv[-1] + p
-        return due if time.perf_counter() < due + 2 * p else None
+        return due if self.clock() < due + 2 * p else None
+
+    def wait(self, longest: float) -> float:
+        """How long the calling thread may sleep before it looks at its link again [s], at most ``longest``;
+        0 = poll now (the rehearsal is run first, once per due time)."""
+        due = self.next_due()
+        if due is None:
+            return longest
+        now = self.clock()
+        if now < due - self.lead_s:
+            return min(longest, due - self.lead_s - now)
+        if now >= due + self.window_s:
+            return longest
+        if self._warmed != due:
+            self._warmed = due
+            self.rehearse()
+        return 0.0
 
     def rehearse(self) -> None:
         d, last = self.daemon, self.last
-        if last is None or d.mav_in is None:
+        if last is None:
             return
         payload, sample = last
         with d._work_lock:
             try:
-                d.mav_in.rehearse_decode(payload)
-                s = d.live.peek(sample.t)
+                if self.link == "mavlink":
+                    if d.mav_in is None:
+                        return
+                    d.mav_in.rehearse_decode(payload)
+                    s = d.live.peek(sample.t)
+                else:
+                    s = sample_from_json(json.loads(payload), aircraft=d.pipe.aircraft)
                 if not s.stale:
                     json.dumps(prediction_json(d.pipe.rehearse(s.t, **s.inputs), s))
                 with d.health.lock:
-                    d.health.rehearsals += 1
+                    d.health.rehearsals[self.link] += 1
             except Exception as exc:  # a rehearsal never stops the daemon
-                log("prewarm_failed", "debug", error=repr(exc))
+                log("prewarm_failed", "debug", link=self.link, error=repr(exc))
 
 
 def _num(x, nd=6):
@@ -160,8 +185,9 @@ class Daemon:
         self._last_zenoh_t = -math.inf
         self.prometheus_port = None
         self.cpu_latency = None  # the PM QoS request of [daemon] cpu_latency_us, while it is held
-        self.prewarm = Prewarm(self) if config.prewarm else None
-        self._payload = None  # the MAVLink read whose samples are being predicted
+        # per link (service/daemon.py Prewarm), with [daemon] prewarm
+        self.prewarm = {k: Prewarm(self, k) for k in ("mavlink", "zenoh")} if config.prewarm else {}
+        self._payload = None  # the read whose samples are being predicted
 
     # ------------------------------------------------------------------ start-up
     def start(self) -> None:
@@ -201,7 +227,7 @@ class Daemon:
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
             zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,
-            table_preload=preload, busy_poll=self.config.busy_poll, prewarm=self.prewarm is not None,
+            table_preload=preload, busy_poll=self.config.busy_poll, prewarm=bool(self.prewarm),
             cpu_latency_us=self.cpu_latency.microseconds if self.cpu_latency else None)  # fmt: skip
 
     def _request_cpu_latency(self) -> None:
@@ -229,7 +255,7 @@ class Daemon:
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
             self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health, handler=self._handle_direct,
-                                                    prewarm=self.prewarm).start()  # fmt: skip
+                                                    prewarm=self.prewarm.get("mavlink")).start()  # fmt: skip
         if self.gcs_url:
             self.gcs_conn = mavlink_link.connect(self.gcs_url, sysid)
             self.gcs = mavlink_link.GroundStation(self.gcs_conn)
@@ -256,12 +282,14 @@ class Daemon:
         next_sphere = now + sphere_dt
         self._publish_status()
         busy = self.config.busy_poll
+        pw = self.prewarm.get("zenoh")
         while not self.stop_event.is_set():
-            if busy:  # no sleep between items (module docstring): one core kept busy, no wake-up cost
+            wait = 0.0 if busy else pw.wait(LOOP_WAIT_S) if pw is not None else LOOP_WAIT_S
+            if wait == 0.0:  # no sleep between items (module docstring): no wake-up cost
                 time.sleep(0)  # a MAVLink receive thread may want the work lock and the interpreter
                 items = self.ring.drain(MAX_BURST)
             else:
-                item = self.ring.get(LOOP_WAIT_S)
+                item = self.ring.get(wait)
                 items = [item, *self.ring.drain(MAX_BURST - 1)] if item is not None else []
             with self._work_lock:  # one thread at a time (see _handle_direct)
                 if items:
@@ -322,8 +350,8 @@ class Daemon:
         """The state samples one ring item completes, each with the item's receive time [perf_counter s]."""
         kind, recv, payload = item
         self.last_input_perf = recv
+        self._payload = payload
         if kind == "mavlink":
-            self._payload = payload
             return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg)]
         try:
             obj = json.loads(payload)
@@ -372,8 +400,9 @@ class Daemon:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
-        if link == "mavlink" and self.prewarm is not None:
-            self.prewarm.predicted(recv, self._payload, sample)
+        pw = self.prewarm.get(link)
+        if pw is not None:
+            pw.predicted(recv, self._payload, sample)
         if self.csv is not None and self.csv.due(sample.t):
             self._record(out, sample, stale=False)
         for ev in out["events"]:

@@ -58,7 +58,7 @@ class Health:
         self.stale_samples = 0
         self.stale_periods = 0
         self.advisories = 0
-        self.rehearsals = 0  # pre-warm rehearsals (service/daemon.py Prewarm)
+        self.rehearsals: Counter = Counter()  # link -> pre-warm rehearsals (service/daemon.py Prewarm)
         self.started = time.monotonic()
         self.latency: deque = deque(maxlen=LATENCY_WINDOW)
         self.latency_by_link: dict[str, deque] = {}  # link -> its own latency window
@@ -109,7 +109,7 @@ class Health:
                     "rejected": rejected,
                     "dropped": self.ring.dropped if self.ring is not None else 0, "predictions": self.predictions,
                     "stale_samples": self.stale_samples, "stale_periods": self.stale_periods,
-                    "advisories": self.advisories, "rehearsals": self.rehearsals, "latency": self.percentiles(),
+                    "advisories": self.advisories, "rehearsals": dict(self.rehearsals), "latency": self.percentiles(),
                     "latency_by_link": {k: self.percentiles(v) for k, v in self.latency_by_link.items()}}
 
     # ------------------------------------------------------------------ Prometheus
@@ -135,9 +135,12 @@ class Health:
                                         ("qsam_predictions", "predictions", "predictions published"),
                                         ("qsam_stale_samples", "stale_samples", "state samples too stale to predict"),
                                         ("qsam_stale_periods", "stale_periods", "times the inputs went stale"),
-                                        ("qsam_advisories", "advisories", "advisory changes"),
-                                        ("qsam_rehearsals", "rehearsals", "pre-warm rehearsals")):
+                                        ("qsam_advisories", "advisories", "advisory changes")):
                     yield CounterMetricFamily(name, text, value=snap[key])
+                c = CounterMetricFamily("qsam_rehearsals", "pre-warm rehearsals", labels=["link"])
+                for link, n in snap["rehearsals"].items():
+                    c.add_metric([link], n)
+                yield c
                 g = GaugeMetricFamily("qsam_latency_seconds", "state received to prediction published (last "
                                       f"{LATENCY_WINDOW})", labels=["quantile"])
                 lat = snap["latency"]

@@ -202,7 +202,8 @@ def test_live_mavlink_gives_the_replay_predictions_and_the_ground_station_messag
     assert len(texts) >= 1 and texts[0].startswith("BVI toward 30 deg below ahead high")
     # the pre-warm ([daemon] prewarm, on by default) rehearsed before most of those ATTITUDEs (about 12 ms apart)
     # and changed none of the predictions above
-    live.wait(lambda: live.status[-1]["health"]["rehearsals"] > len(fresh) // 2, 5, "the pre-warm's rehearsals")
+    live.wait(lambda: live.status[-1]["health"]["rehearsals"].get("mavlink", 0) > len(fresh) // 2, 5,
+              "the pre-warm's rehearsals")  # fmt: skip
     assert live.spheres and len(live.spheres[-1]["levels_db"]) == 24  # 15 deg sphere: 24 azimuths
 
 
@@ -222,8 +223,9 @@ def test_inputs_gone_publish_stale_and_never_a_prediction(live):
 
 
 def test_zenoh_state_in_predictions_out_and_recovery(live):
-    """A second zenoh session publishes the JSON state (docs/service.md §6) of the trimmed 75 kt flight; the
-    daemon recovers from ``stale`` and predicts it; the trim levels equal the replay's at the same state."""
+    """A second zenoh session publishes the JSON state (docs/service.md §6) of the trimmed 75 kt flight at 50 Hz;
+    the daemon recovers from ``stale`` and predicts it; the trim levels equal the replay's at the same state.
+    From the fourth state on, the pre-warm rehearses before each next one and publishes nothing itself."""
     from service.state import build_state
     from service.telemetry import read_log
     from tablegen.aircraft import load_aircraft
@@ -231,17 +233,21 @@ def test_zenoh_state_in_predictions_out_and_recovery(live):
     st = build_state(read_log(live.tlog), aircraft=load_aircraft())
     rep = read_csv(live.replay_csv)
     n0 = len(live.preds)
-    for i in range(5):  # the trimmed lead
-        state = {"t": 1000.0 + i * 0.02, "u": st.u[i], "w": st.w[i], "q": st.q[i], "fx": st.fx[i], "fz": st.fz[i],
+    h0 = live.status[-1]["health"]["rehearsals"].get("zenoh", 0)
+    for n in range(15):  # the trimmed lead's five states, three times over
+        i = n % 5
+        state = {"t": 1000.0 + n * 0.02, "u": st.u[i], "w": st.w[i], "q": st.q[i], "fx": st.fx[i], "fz": st.fz[i],
                  "theta": st.theta[i], "rho": st.density[i], "omega": st.omega[i], "theta0": st.theta0[i],
                  "B1": st.B1[i]}  # fmt: skip
         live.pub.put(json.dumps({k: float(v) for k, v in state.items()}).encode())
-        time.sleep(0.01)
-    live.wait(lambda: len(live.preds) >= n0 + 5, 10, "the zenoh predictions")
+        time.sleep(0.02)
+    live.wait(lambda: len(live.preds) >= n0 + 15, 10, "the zenoh predictions")
     got = live.preds[-1]
-    assert got["t"] == pytest.approx(1000.08)
+    assert got["t"] == pytest.approx(1000.28)
     assert got["observers"]["horizon ahead"]["bvispl_db"] == pytest.approx(rep["horizon_ahead_bvispl_db"][4], abs=0.011)
     live.wait(lambda: live.status[-1]["status"] == "ok", 5, "status ok")
+    live.wait(lambda: live.status[-1]["health"]["rehearsals"].get("zenoh", 0) >= h0 + 5, 5, "zenoh rehearsals")
+    assert len(live.preds) == n0 + 15  # one prediction per state: a rehearsal publishes nothing
     live.pub.put(b"{not json")
     live.pub.put(json.dumps({"t": 1001.0, "u": "fast"}).encode())
     live.wait(lambda: 'qsam_messages_rejected_total{reason="bad_state_json"} 2.0' in live.metrics(), 5,

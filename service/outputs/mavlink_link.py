@@ -69,10 +69,10 @@ class MavlinkInput:
     just woken, instead of waking a second thread (a hand-off of 0.2-0.4 ms on the VM measured in
     docs/service.md §6). Without one, items go into the ``ring``. The receive time is the read's.
 
-    With a ``prewarm`` (the daemon's, ``[daemon] prewarm``), the thread wakes ``prewarm.lead_s`` before the
-    next periodic state is due (``prewarm.next_due()``, a ``perf_counter`` time, or None), runs
-    ``prewarm.rehearse()`` once and then polls the link, instead of sleeping, until the packet comes or
-    ``prewarm.window_s`` after it was due; the prediction then runs on a thread and caches that are warm.
+    With a ``prewarm`` (the daemon's :class:`service.daemon.Prewarm`, ``[daemon] prewarm``), the thread sleeps
+    in the socket's wait for at most ``prewarm.wait(0.1)`` seconds: it wakes just before the next periodic
+    state is due, rehearses the last one and polls the link (a wait of 0) until the packet comes; the
+    prediction then runs on a thread and caches that are warm.
     """
 
     #: Largest read from a stream link [bytes] (a datagram is read whole).
@@ -100,20 +100,8 @@ class MavlinkInput:
 
     def _run(self):
         conn = self.conn
-        warmed = None  # the due time last rehearsed for
         while not self._stop.is_set():
-            wait = 0.1
-            if self.prewarm is not None:
-                due = self.prewarm.next_due()
-                if due is not None:
-                    now = time.perf_counter()
-                    if now < due - self.prewarm.lead_s:
-                        wait = min(wait, due - self.prewarm.lead_s - now)
-                    elif now < due + self.prewarm.window_s:
-                        if warmed != due:
-                            warmed = due
-                            self.prewarm.rehearse()
-                        wait = 0.0
+            wait = 0.1 if self.prewarm is None else self.prewarm.wait(0.1)
             try:
                 if not conn.select(wait):
                     if wait == 0.0:
