@@ -8,6 +8,9 @@
 # tcp/127.0.0.1:7447, Prometheus off). Use host networking (--network host) so that loopback is the host's;
 # with a bridge network, listen on 0.0.0.0 in your own configuration and publish the ports
 # (-p 14550:14550/udp -p 7447:7447). The table is mounted read-only at /tables (the default path below).
+# Latency: as the non-root user the daemon cannot open /dev/cpu_dma_latency ([daemon] cpu_latency_us); it says
+# so in its log and runs with the pre-warm alone. Make the CPU latency request on the host where it matters
+# (e.g. tuned's latency-performance profile): it is system-wide (docs/service.md §6-7).
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MAVLINK20=1

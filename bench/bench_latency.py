@@ -103,6 +103,12 @@ def pct(x):
             "n": int(x.size)}
 
 
+def cpu_s(pid):
+    """The process's CPU time so far (user + system) [s]."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def rss_kb(pid):
     for line in open(f"/proc/{pid}/status"):
         if line.startswith("VmRSS:"):
@@ -253,6 +259,7 @@ def daemon_run(args, tmp, tlog, settings, sustained):
         recs = list(frame_packets(tlog.read_bytes(), Counters()))
         udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         n0 = preds["n"]
+        cpu0 = cpu_s(proc.pid)
         start = time.perf_counter()
         t_first = recs[0][0]
         for tr, pkt, _ in recs:
@@ -260,6 +267,9 @@ def daemon_run(args, tmp, tlog, settings, sustained):
             if lag > 0:
                 time.sleep(lag)
             udp.sendto(pkt, ("127.0.0.1", mport))
+        wall = time.perf_counter() - start
+        # the daemon's CPU time over the flight (one core = 100 %): what the pre-warm costs
+        res["mavlink_daemon_cpu_percent"] = round(100 * (cpu_s(proc.pid) - cpu0) / wall, 1)
         time.sleep(0.5)
         h = health()
         res["mavlink_predictions"] = preds["n"] - n0
