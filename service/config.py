@@ -95,7 +95,7 @@ class ServiceConfig:
     busy_poll: bool = False  # [daemon] busy_poll: the work thread polls instead of sleeping (qsam run)
     #: [daemon] cpu_latency_us: the CPU wake-up latency requested from the kernel (service/realtime.py)
     cpu_latency_us: int | None = None
-    prewarm: bool = True  # [daemon] prewarm: rehearse before a periodic MAVLink state is due (service/daemon.py)
+    prewarm: bool = True  # [daemon] prewarm: rehearse before a periodic state is due (service/daemon.py)
 
 
 _SECTIONS = {

@@ -269,7 +269,6 @@ class Pipeline:
         out["advisory"] = " | ".join(self.active_advisories())
         return out
 
-
     def rehearse(self, t, **inputs) -> dict:
         """:meth:`step` without its effects: the advisory states and the solver's warm start are as before, so
         the next :meth:`step` gives what it would have given without this call (tests/test_pipeline_live.py).
