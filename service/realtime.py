@@ -34,12 +34,14 @@ class CpuLatencyRequest:
             self.fd = None
 
 
-def request_cpu_latency(microseconds: int, device: str = DEVICE) -> tuple[CpuLatencyRequest | None, str]:
-    """Ask the kernel for at most ``microseconds`` of CPU wake-up latency while the returned request is open.
+def request_cpu_latency(microseconds: int, device: str | None = None) -> tuple[CpuLatencyRequest | None, str]:
+    """Ask the kernel for at most ``microseconds`` of CPU wake-up latency while the returned request is open
+    (on ``device``, default :data:`DEVICE`).
 
     Returns ``(request, "")`` on success, or ``(None, reason)`` with a one-line reason naming the device and
     what would fix it. Never raises for a missing device or a refused permission.
     """
+    device = DEVICE if device is None else device
     try:
         fd = os.open(device, os.O_WRONLY | os.O_CLOEXEC)
     except FileNotFoundError:

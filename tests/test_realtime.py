@@ -44,3 +44,39 @@ def test_a_missing_or_wrong_device_is_a_reason_not_an_exception(tmp_path):
         assert req is None and "permission denied" in why and "udev" in why
     elif req is not None:
         req.close()
+
+
+def test_the_daemon_runs_without_the_request_and_says_why(replay_table, tmp_path, monkeypatch, capfd):
+    """A daemon whose ``[daemon] cpu_latency_us`` cannot be granted (here: the device made to be missing) logs
+    one warning with the reason, reports no request at start-up and runs (in-process, a real zenoh session)."""
+    pytest.importorskip("zenoh")
+    import json
+
+    import service.realtime
+    from service.config import load_service_config
+    from service.daemon import Daemon
+    from tests.test_daemon import free_ports
+    from tests.test_replay import CONFIG
+
+    monkeypatch.setattr(service.realtime, "DEVICE", str(tmp_path / "cpu_dma_latency"))
+    cfg = tmp_path / "service.toml"
+    cfg.write_text(CONFIG + f'\n[zenoh]\nlisten = ["tcp/127.0.0.1:{free_ports(1)[0]}"]\n\n'
+                   "[daemon]\ncpu_latency_us = 0\n")  # fmt: skip
+    import gc
+    import sys
+
+    switch = sys.getswitchinterval()
+    d = Daemon(load_service_config(str(cfg)), str(replay_table), mavlink_url="")
+    d.start()
+    try:
+        assert d.cpu_latency is None
+    finally:
+        d.close()
+        sys.setswitchinterval(switch)  # what start() set for the daemon's process, back for the test run's
+        gc.unfreeze()
+    log = [json.loads(line) for line in capfd.readouterr().err.splitlines() if line.startswith("{")]
+    refused = [r for r in log if r["event"] == "cpu_latency_not_requested"]
+    started = next(r for r in log if r["event"] == "started")
+    assert len(refused) == 1 and refused[0]["level"] == "warning" and "does not exist" in refused[0]["reason"]
+    assert started["cpu_latency_us"] is None and started["prewarm"] is True
+    assert log[-1]["event"] == "stopped"
