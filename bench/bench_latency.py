@@ -68,7 +68,7 @@ sinks = ["zenoh"]
 
 [zenoh]
 listen = ["tcp/127.0.0.1:{zport}"]
-sphere_rate_hz = 0.0
+sphere_rate_hz = {sphere}
 ring = {ring}
 
 [mavlink]
@@ -128,6 +128,8 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
+    ap.add_argument("--sphere-rate-hz", type=float, default=0.0,
+                    help="the daemon's sphere snapshots [Hz] (configs/service.toml: 1; they run on the work loop)")
     ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
     ap.add_argument("--no-prewarm", action="store_true",
                     help="the daemon with [daemon] prewarm = false (no rehearsal before a periodic state)")
@@ -200,7 +202,7 @@ def daemon_run(args, tmp, tlog, settings, sustained):
     zport, mport = free_ports(2)
     cfg = tmp / "service.toml"
     table = "\n[daemon]\n" + "".join(f"{k} = {str(v).lower()}\n" for k, v in settings.items() if v is not None)
-    cfg.write_text(CONFIG.format(zport=zport, ring=65536) + table)
+    cfg.write_text(CONFIG.format(zport=zport, ring=65536, sphere=args.sphere_rate_hz) + table)
 
     pin = None
     if args.daemon_cpu is not None:

@@ -48,6 +48,11 @@ LOOP_WAIT_S = 0.05
 #: The interpreter's thread switch interval while the daemon runs [s] (Python's default is 5 ms).
 GIL_SWITCH_S = 2e-4
 STATUS_PERIOD_S = 1.0
+#: The periodic work's budget (status, heartbeat, NAMED_VALUE_FLOAT, sphere: 1-5 ms when cold, under the work
+#: lock): it waits while a periodic state is due within this (and its pre-warm lead) [s] ...
+PERIODIC_BUDGET_S = 0.005
+#: ... but never longer than this [s].
+MAX_DEFER_S = 0.2
 
 
 class Prewarm:
@@ -100,6 +105,12 @@ class Prewarm:
             return None
         due = self.recv[-1] + p
         return due if self.clock() < due + 2 * p else None
+
+    def due_within(self, budget: float) -> bool:
+        """Whether the next state is due within ``budget`` plus the lead, or is due and not yet come (within the
+        window)."""
+        due = self.next_due()
+        return due is not None and due - self.lead_s - budget <= self.clock() < due + self.window_s
 
     def wait(self, longest: float) -> float:
         """How long the calling thread may sleep before it looks at its link again [s], at most ``longest``;
@@ -300,6 +311,8 @@ class Daemon:
                     for s in self.live.flush():
                         self._sample(s, self.last_input_perf, "mavlink")
                     self._set_status("stale", "no input for %.2f s" % (now - self.last_input))
+                if self._periodic_deferred(now):
+                    continue  # the work lock stays free for the state that is due
                 if self.gcs is not None and now >= next_hb:
                     next_hb = now + 1.0
                     if self.live.vehicle is not None or self.config.mavlink.system_id or not self.mavlink_url:
@@ -319,6 +332,18 @@ class Daemon:
                     self._publish_sphere()
 
     last_input_perf = 0.0
+    _deferred_since = None
+
+    def _periodic_deferred(self, now: float) -> bool:
+        """Whether the work loop's periodic work waits (with ``[daemon] prewarm``): a periodic input's next state
+        is due within :data:`PERIODIC_BUDGET_S` (plus the pre-warm's lead), and the work would hold the work
+        lock when it comes. It then runs after that state, at most :data:`MAX_DEFER_S` late."""
+        if not any(pw.due_within(PERIODIC_BUDGET_S) for pw in self.prewarm.values()):
+            self._deferred_since = None
+            return False
+        if self._deferred_since is None:
+            self._deferred_since = now
+        return now - self._deferred_since < MAX_DEFER_S
 
     def _handle_direct(self, items) -> None:
         """A receive thread's reads, handled on that thread (service/outputs/mavlink_link.py), under the work

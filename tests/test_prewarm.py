@@ -73,3 +73,32 @@ def test_fast_slow_or_gone_inputs_get_no_rehearsal_and_outliers_do_not_move_the_
     for t in times:
         mixed.predicted(t, b"", None)
     assert mixed.period == pytest.approx(0.02)
+
+
+def test_the_periodic_work_waits_while_a_state_is_due_but_never_long(tmp_path):
+    """The work loop's periodic work (status, heartbeat, NAMED_VALUE_FLOAT, sphere: 1-5 ms under the work lock)
+    is put off while a periodic state is due within its budget, so that it cannot hold the lock the state's
+    prediction needs; after the state it runs, and it is never put off for more than MAX_DEFER_S."""
+    from service.config import load_service_config
+    from service.daemon import MAX_DEFER_S, PERIODIC_BUDGET_S, Daemon
+    from tests.test_replay import CONFIG
+
+    cfg = tmp_path / "service.toml"
+    cfg.write_text(CONFIG)
+    d = Daemon(load_service_config(str(cfg)))  # not started: no links, the schedule alone
+    pw = d.prewarm["mavlink"]
+    clock = {"t": 50.0}
+    pw.clock = lambda: clock["t"]
+    for k in range(10):  # 50 Hz, the last state at t = 50 s
+        pw.predicted(50.0 - (9 - k) * 0.02, b"", None)
+    assert not d._periodic_deferred(0.0)  # the next state is 20 ms away: room for the periodic work
+    clock["t"] = 50.02 - pw.lead_s - PERIODIC_BUDGET_S + 1e-4
+    assert d._periodic_deferred(0.0)  # too close to the next state
+    assert d._periodic_deferred(MAX_DEFER_S - 0.01)
+    assert not d._periodic_deferred(MAX_DEFER_S)  # put off long enough: it runs
+    clock["t"] = 50.02 + 0.5 * pw.window_s
+    pw.predicted(clock["t"], b"", None)  # the state came
+    assert not d._periodic_deferred(1.0)
+    d.prewarm.clear()  # [daemon] prewarm = false: nothing is known about the next state, nothing waits
+    clock["t"] = 50.04 - pw.lead_s
+    assert not d._periodic_deferred(2.0)
