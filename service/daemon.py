@@ -8,8 +8,9 @@ Lifecycle:
 2. the work: zenoh JSON states from the drop-oldest input ring on the work loop's thread, MAVLink reads on the
    receive thread they woke (``_handle_direct``), one thread at a time under a work lock ->
    :class:`service.live.LiveState` -> :meth:`service.pipeline.Pipeline.step` (``step_many`` for a burst) ->
-   the outputs; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work loop.
-   Network receive runs on one thread per link; all I/O is at the edges (service/outputs/);
+   the outputs; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work loop,
+   put off while a periodic state is due (:meth:`Daemon._periodic_deferred`). Network receive runs on one
+   thread per link; all I/O is at the edges (service/outputs/);
 3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
