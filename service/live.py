@@ -91,7 +91,15 @@ class _Series:
         return self.t[-1] if self.t else -math.inf
 
     def has(self, name: str) -> bool:
-        return any(name in r and math.isfinite(r[name]) for r in self.rows)
+        return next(self._newest_first(name), None) is not None
+
+    def _newest_first(self, name: str):
+        """(time, value) of this stream's finite samples of ``name``, the newest first."""
+        ts, rows = self.t, self.rows
+        for k in range(len(ts) - 1, -1, -1):
+            v = rows[k].get(name, math.nan)
+            if math.isfinite(v):
+                yield ts[k], v
 
     def at(self, name: str, t: float, timeout: float, angle: bool = False, align: str = "interpolate",
            strict: bool = False):
@@ -100,14 +108,11 @@ class _Series:
         if align != "interpolate":
             return self._causal(name, t, timeout, angle, align, strict)
         before = after = None
-        for k in range(len(self.t) - 1, -1, -1):
-            v = self.rows[k].get(name, math.nan)
-            if not math.isfinite(v):
-                continue
-            if self.t[k] > t:
-                after = (self.t[k], v)
+        for sample in self._newest_first(name):
+            if sample[0] > t:
+                after = sample
             else:
-                before = (self.t[k], v)
+                before = sample
                 break
         if before is None:
             return math.nan, True
@@ -125,18 +130,15 @@ class _Series:
     def _causal(self, name, t, timeout, angle, align, strict):
         limit = t - SAME_TIME_S if strict else t + SAME_TIME_S
         last = prev = None
-        for k in range(len(self.t) - 1, -1, -1):
-            if self.t[k] > limit:
-                continue
-            v = self.rows[k].get(name, math.nan)
-            if not math.isfinite(v):
+        for sample in self._newest_first(name):
+            if sample[0] > limit:
                 continue
             if last is None:
-                last = (self.t[k], v)
+                last = sample
                 if align == "latest":
                     break
             else:
-                prev = (self.t[k], v)
+                prev = sample
                 break
         if last is None:
             return math.nan, True
