@@ -27,6 +27,7 @@ after that publishes ``ok`` again.
 
 from __future__ import annotations
 
+import functools
 import gc
 import json
 import math
@@ -199,7 +200,6 @@ class Daemon:
         self.cpu_latency = None  # the PM QoS request of [daemon] cpu_latency_us, while it is held
         # per link (service/daemon.py Prewarm), with [daemon] prewarm
         self.prewarm = {k: Prewarm(self, k) for k in ("mavlink", "zenoh")} if config.prewarm else {}
-        self._payload = None  # the read whose samples are being predicted
 
     # ------------------------------------------------------------------ start-up
     def start(self) -> None:
@@ -266,8 +266,8 @@ class Daemon:
         sysid = cfg.mavlink.system_id or 1
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
-            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.ring, self.health, handler=self._handle_direct,
-                                                    prewarm=self.prewarm.get("mavlink")).start()  # fmt: skip
+            self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.health, self._handle_direct,
+                                                    prewarm=self.prewarm.get("mavlink")).start()
         if self.gcs_url:
             self.gcs_conn = mavlink_link.connect(self.gcs_url, sysid)
             self.gcs = mavlink_link.GroundStation(self.gcs_conn)
@@ -357,16 +357,16 @@ class Daemon:
         """The items waiting in the ring, in order: their fresh state samples are predicted together
         (:meth:`service.pipeline.Pipeline.step_many`; one sample alone by ``step``), a stale one in between
         publishes ``stale`` in its place. One bad item never stops the others."""
-        fresh: list = []  # (sample, receive time, link)
+        fresh: list = []  # (sample, receive time, link, payload)
         for item in items:
             try:
                 for sample, recv in self._samples(item):
                     if sample.stale:
-                        self._predict(fresh)
-                        fresh = []
+                        batch, fresh = fresh, []  # taken before predicting: a failure never repeats them
+                        self._predict(batch)
                         self._sample(sample, recv, item[0])
                     else:
-                        fresh.append((sample, recv, item[0]))
+                        fresh.append((sample, recv, item[0], item[2]))
             except Exception as exc:
                 self.health.reject("internal_error")
                 log("item_failed", "error", error=repr(exc))
@@ -376,7 +376,6 @@ class Daemon:
         """The state samples one ring item completes, each with the item's receive time [perf_counter s]."""
         kind, recv, payload = item
         self.last_input_perf = recv
-        self._payload = payload
         if kind == "mavlink":
             return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg)]
         try:
@@ -396,20 +395,20 @@ class Daemon:
         if not fresh:
             return
         try:
-            outs = self.pipe.step_many([(s.t, s.inputs) for s, _, _ in fresh])
+            outs = self.pipe.step_many([(s.t, s.inputs) for s, *_ in fresh])
         except Exception as exc:  # one sample the burst path cannot take: the others one at a time
             log("burst_failed", "warning", error=repr(exc), samples=len(fresh))
-            for sample, recv, link in fresh:
+            for sample, recv, link, payload in fresh:
                 try:
-                    self._sample(sample, recv, link)
+                    self._sample(sample, recv, link, payload)
                 except Exception as exc1:
                     self.health.reject("internal_error")
                     log("item_failed", "error", error=repr(exc1))
             return
-        for (sample, recv, link), out in zip(fresh, outs, strict=True):
-            self._publish(out, sample, recv, link)
+        for (sample, recv, link, payload), out in zip(fresh, outs, strict=True):
+            self._publish(out, sample, recv, link, payload)
 
-    def _sample(self, sample, recv, link) -> None:
+    def _sample(self, sample, recv, link, payload=None) -> None:
         """One sample: a stale one publishes ``stale``, a fresh one is predicted and published."""
         if sample.stale:
             with self.health.lock:
@@ -418,17 +417,18 @@ class Daemon:
             if self.csv is not None and self.csv.due(sample.t):
                 self._record(self.pipe.state_only(sample.t, **sample.inputs), sample, stale=True)
             return
-        self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link)
+        self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link, payload)
 
-    def _publish(self, out, sample, recv, link) -> None:
+    def _publish(self, out, sample, recv, link, payload=None) -> None:
+        """Publish one prediction; ``payload`` is the read that completed its state (for the pre-warm)."""
         pred = prediction_json(out, sample)
         if self.zenoh is not None:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
         self.latest = (out, pred)
         pw = self.prewarm.get(link)
-        if pw is not None:
-            pw.predicted(recv, self._payload, sample)
+        if pw is not None and payload is not None:
+            pw.predicted(recv, payload, sample)
         if self.csv is not None and self.csv.due(sample.t):
             self._record(out, sample, stale=False)
         for ev in out["events"]:
@@ -497,6 +497,13 @@ class Daemon:
                          "QS_ADV": 1.0 if pred["advisory"] else 0.0})  # fmt: skip
         self.gcs.named_values(vals)
 
+    @functools.cached_property
+    def _sphere_axes(self):
+        """The table's azimuth and elevation [deg], as the sphere snapshots give them (the same every time)."""
+        deg = 180.0 / math.pi
+        return ([round(float(a) * deg, 3) for a in self.table.azimuth],
+                [round(float(e) * deg, 3) for e in self.table.elevation])
+
     def _publish_sphere(self) -> None:
         if self.latest is None or self.status != "ok":
             return
@@ -506,41 +513,43 @@ class Daemon:
         obj = {"t": _num(out["t"], 4), "metric": "oaspl_db", "r_ref_m": self.pipe.r_ref,
                "mu": _num(out["mu"]), "alpha_tpp_deg": _num(out["alpha_tpp"] * deg, 4), "ct": _num(out["ct"], 7),
                "outside_envelope": bool(look.outside_envelope),
-               "azimuth_deg": [round(float(a) * deg, 3) for a in self.table.azimuth],
-               "elevation_deg": [round(float(e) * deg, 3) for e in self.table.elevation],
+               "azimuth_deg": self._sphere_axes[0], "elevation_deg": self._sphere_axes[1],
                "levels_db": [[_num(v, 2) for v in row] for row in look.values]}  # fmt: skip
         self.zenoh.put("sphere", json.dumps(obj).encode())
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
+        """Close everything that is open, in order; one part that fails to close never keeps the others open."""
         t0 = time.monotonic()
         if self.mav_in is not None:  # first: no receive thread is predicting while the outputs close
-            self.mav_in.stop()
+            _closing("mavlink_input", self.mav_in.stop)
             self.mav_in = None
         if self.zenoh is not None:
             self.status = "stopping"
-            try:
-                self._publish_status()
-            finally:
-                self.zenoh.close()
+            _closing("status", self._publish_status)
+            _closing("zenoh", self.zenoh.close)
             self.zenoh = None
         for conn in (self.mav_conn, self.gcs_conn):
             if conn is not None:
-                try:
-                    conn.close()
-                except OSError:
-                    pass
-        self.health.close()
+                _closing("mavlink", conn.close)
+        _closing("prometheus", self.health.close)
         if self.csv is not None:
-            self.csv.close()
+            _closing("csv", self.csv.close)
             log("csv_closed", path=str(self.csv.path), rows=self.csv.rows)
         if self.table is not None:
-            self.table.close()
+            _closing("table", self.table.close)
             self.table = None
         if self.cpu_latency is not None:
-            self.cpu_latency.close()
+            _closing("cpu_latency", self.cpu_latency.close)
             self.cpu_latency = None
         log("stopped", seconds=round(time.monotonic() - t0, 3), health=self.health.snapshot())
+
+
+def _closing(what: str, close) -> None:
+    try:
+        close()
+    except Exception as exc:  # logged; the rest still closes
+        log("close_failed", "warning", part=what, error=repr(exc))
 
 
 def run_daemon(config, table_path=None, mavlink_url=None, gcs_url=None) -> int:

@@ -11,6 +11,7 @@ it reads the counters when scraped, so the work loop pays nothing for it. Logs a
 from __future__ import annotations
 
 import json
+import math
 import sys
 import threading
 import time
@@ -33,7 +34,10 @@ def log(event: str, level: str = "info", **fields) -> None:
     if LEVELS[level] < _log_level["value"]:
         return
     rec = {"ts": round(time.time(), 6), "level": level, "event": event, **fields}
-    line = json.dumps(rec, default=str, allow_nan=False) if _finite(rec) else json.dumps(rec, default=str)
+    try:
+        line = json.dumps(rec, default=str, allow_nan=False)
+    except ValueError:  # a NaN or an infinity somewhere in the fields: null in its place (strict JSON lines)
+        line = json.dumps(_finite(rec), default=str, allow_nan=False)
     with _log_lock:
         try:
             sys.stderr.write(line + "\n")
@@ -42,8 +46,15 @@ def log(event: str, level: str = "info", **fields) -> None:
             pass
 
 
-def _finite(rec) -> bool:
-    return all(not isinstance(v, float) or (v == v and abs(v) != float("inf")) for v in rec.values())
+def _finite(x):
+    """``x`` with every non-finite float (at any depth of dicts, lists and tuples) replaced by None."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
 
 
 class Health:
@@ -83,8 +94,10 @@ class Health:
                 d = self.latency_by_link[link] = deque(maxlen=LATENCY_WINDOW)
             d.append(latency_s)
 
-    def percentiles(self, window=None) -> dict:
-        lat = np.array(self.latency if window is None else window, float)
+    @staticmethod
+    def percentiles(window) -> dict:
+        """p50, p99 and the largest of a latency window [s], in ms."""
+        lat = np.array(window, float)
         if not lat.size:
             return {"p50_ms": None, "p99_ms": None, "max_ms": None, "n": 0}
         p50, p99 = np.percentile(lat, [50, 99])
@@ -93,24 +106,22 @@ class Health:
 
     def rejected_all(self) -> dict:
         out = Counter(self.rejected)
-        for src in self.sources:
-            for _ in range(3):  # another thread may be adding a key
-                try:
-                    out.update({k: v for k, v in dict(src).items() if k != "read"})
-                    break
-                except RuntimeError:
-                    continue
+        for src in self.sources:  # dict() of a Counter is one copy under the interpreter lock
+            out.update({k: v for k, v in dict(src).items() if k != "read"})
         return dict(out)
 
     def snapshot(self) -> dict:
         rejected = self.rejected_all()
-        with self.lock:
-            return {"uptime_s": round(time.monotonic() - self.started, 3), "messages_in": dict(self.messages_in),
+        with self.lock:  # copies only: the percentiles are computed after, not holding up predicted()
+            snap = {"uptime_s": round(time.monotonic() - self.started, 3), "messages_in": dict(self.messages_in),
                     "rejected": rejected,
                     "dropped": self.ring.dropped if self.ring is not None else 0, "predictions": self.predictions,
                     "stale_samples": self.stale_samples, "stale_periods": self.stale_periods,
-                    "advisories": self.advisories, "rehearsals": dict(self.rehearsals), "latency": self.percentiles(),
-                    "latency_by_link": {k: self.percentiles(v) for k, v in self.latency_by_link.items()}}
+                    "advisories": self.advisories, "rehearsals": dict(self.rehearsals)}
+            windows = list(self.latency), {k: list(v) for k, v in self.latency_by_link.items()}
+        snap["latency"] = self.percentiles(windows[0])
+        snap["latency_by_link"] = {k: self.percentiles(v) for k, v in windows[1].items()}
+        return snap
 
     # ------------------------------------------------------------------ Prometheus
     def serve_prometheus(self, port: int) -> int:

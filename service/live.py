@@ -39,14 +39,15 @@ from service.pipeline import REQUIRED
 from service.state import AIR_TEMPERATURE_RANGE, ALIGNS, SAME_TIME_S, TIMEOUTS, pressure_altitude
 from service.telemetry._common import BACK_TOLERANCE_S, FORWARD_JUMP_S
 from service.telemetry.tlog import (
+    COMPONENT_ID,
     CONTROL_NAMES,
-    EPOCH_USEC,
     FIELDS,
     IMU_PRIORITY,
-    MAV_AUTOPILOT_INVALID,
-    MAV_TYPE_GCS,
     PRESSURE_PRIORITY,
     convert,
+    is_vehicle_heartbeat,
+    label_text,
+    message_time,
 )
 from tablegen.atmosphere import G0, H_MAX, R_AIR, isa
 
@@ -56,8 +57,6 @@ REBOOT_AFTER = 16
 HISTORY = 256
 #: Trigger times waiting for their inputs at most (the oldest is built with held values beyond).
 MAX_PENDING = 256
-#: This service's MAVLink component id (MAV_COMP_ID_ONBOARD_COMPUTER); its own messages are never input.
-COMPONENT_ID = 191
 
 
 @dataclass
@@ -157,10 +156,6 @@ class _Series:
         return v, age > timeout
 
 
-def _text(raw) -> str:
-    return (raw.decode(errors="replace") if isinstance(raw, bytes | bytearray) else str(raw)).rstrip("\x00")
-
-
 class LiveState:
     """Incremental state of one vehicle (module docstring).
 
@@ -210,8 +205,7 @@ class LiveState:
     def accept_sender(self, msg) -> bool:
         """True for the vehicle's messages: its HEARTBEAT locks the (sysid, compid) (module docstring)."""
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        name = msg.get_type()
-        if name == "HEARTBEAT" and msg.type != MAV_TYPE_GCS and msg.autopilot != MAV_AUTOPILOT_INVALID:
+        if is_vehicle_heartbeat(msg):
             if self.vehicle is None and (self.system_id is None or src[0] == self.system_id):
                 if self._provisional is not None and self._provisional != src:
                     self.reset()
@@ -233,7 +227,7 @@ class LiveState:
             return []
         name = msg.get_type()
         if name == "NAMED_VALUE_FLOAT":
-            label = _text(msg.name)
+            label = label_text(msg.name)
             if label not in CONTROL_NAMES:
                 return []
             t = self._clock(f"NVF:{label}", msg.time_boot_ms * 1e-3)
@@ -245,11 +239,7 @@ class LiveState:
         if spec is None or name == "HEARTBEAT" or name == "SERVO_OUTPUT_RAW":
             return []
         tfield, scale, names = spec
-        raw_t = math.nan
-        if tfield is not None:
-            raw = getattr(msg, tfield)
-            raw_t = raw * scale if raw < EPOCH_USEC or scale != 1e-6 else math.nan
-        t = self._clock(name, raw_t)
+        t = self._clock(name, message_time(msg, tfield, scale))
         if t is None:
             return []
         self.counters["read"] += 1
@@ -283,10 +273,6 @@ class LiveState:
                 s = self.series.get("velocity_ned")
                 if s is not None and s.source == "LOCAL_POSITION_NED":
                     continue
-            elif stream == "velocity_ned" and name == "LOCAL_POSITION_NED":
-                s = self.series.get("velocity_ned")
-                if s is not None and s.source != name:
-                    del self.series["velocity_ned"]
             row = {k: float(v) for k, v in f.items()}
             if not all(math.isfinite(v) or k in ("temperature", "vd") for k, v in row.items()):
                 self.counters["nonfinite_value"] += 1

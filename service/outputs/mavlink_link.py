@@ -1,8 +1,8 @@
 """MAVLink links (pymavlink, ardupilotmega dialect, MAVLink 1 and 2): the vehicle in, the ground station out.
 
 The input is any pymavlink connection string (``udpin:``, ``udpout:``, ``tcp:``, a serial device); a thread
-reads it with pymavlink's robust parser and puts ``("mavlink", receive time, message)`` in the work ring;
-damaged packets (bad CRC, bad length) come back as ``BAD_DATA`` and are counted, never raised.
+reads it and hands each read to the daemon (:class:`MavlinkInput`), which decodes it with pymavlink's robust
+parser; damaged packets (bad CRC, bad length) come back as ``BAD_DATA`` and are counted, never raised.
 
 To the ground station the daemon is a companion computer: the vehicle's system id, component 191
 (MAV_COMP_ID_ONBOARD_COMPUTER), HEARTBEAT of type MAV_TYPE_ONBOARD_CONTROLLER (18), autopilot
@@ -19,11 +19,10 @@ import threading
 import time
 
 from service.health import log
+from service.telemetry.tlog import COMPONENT_ID, MAV_AUTOPILOT_INVALID
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
-COMPONENT_ID = 191
 MAV_SEVERITY_WARNING, MAV_SEVERITY_NOTICE = 4, 5
 #: NAMED_VALUE_FLOAT names (at most 10 characters) and what they carry (docs/service.md §6).
 NAMED_VALUES = {
@@ -64,10 +63,10 @@ class MavlinkInput:
     """A receive thread on one link (module docstring).
 
     Each read (a datagram, or what a stream link had) is an item ``("mavlink", receive time, bytes)``, decoded
-    by :meth:`decode`. With a ``handler`` (the daemon's), the thread hands the read, and whatever else is
-    already waiting on the link, to it at once: the prediction is made on this thread, which the packet has
-    just woken, instead of waking a second thread (a hand-off of 0.2-0.4 ms on the VM measured in
-    docs/service.md §6). Without one, items go into the ``ring``. The receive time is the read's.
+    by :meth:`decode`. The thread hands the read, and whatever else is already waiting on the link, to the
+    ``handler`` (the daemon's) at once: the prediction is made on this thread, which the packet has just
+    woken, instead of waking a second thread (a hand-off of 0.2-0.4 ms on the VM measured in
+    docs/service.md §6). The receive time is the read's.
 
     With a ``prewarm`` (the daemon's :class:`service.daemon.Prewarm`, ``[daemon] prewarm``), the thread sleeps
     in the socket's wait for at most ``prewarm.wait(0.1)`` seconds: it wakes just before the next periodic
@@ -81,8 +80,8 @@ class MavlinkInput:
     #: Most reads taken together when packets are waiting (a burst: predicted together by the handler).
     BURST = 256
 
-    def __init__(self, conn, ring, health, name: str = "mavlink", handler=None, prewarm=None):
-        self.conn, self.ring, self.health, self.name = conn, ring, health, name
+    def __init__(self, conn, health, handler, name: str = "mavlink", prewarm=None):
+        self.conn, self.health, self.name = conn, health, name
         self.handler = handler
         self.prewarm = prewarm
         self._stop = threading.Event()
@@ -118,11 +117,7 @@ class MavlinkInput:
             now = time.perf_counter()
             if getattr(conn, "first_byte", False):  # as pymavlink's recv_msg: MAVLink 1 peers get MAVLink 1
                 conn.auto_mavlink_version(data)
-            item = ("mavlink", now, bytes(data))
-            if self.handler is None:
-                self.ring.put(item)
-                continue
-            items = [item]
+            items = [("mavlink", now, bytes(data))]
             try:  # what else is already waiting, without blocking: one burst
                 while len(items) < self.BURST and conn.select(0.0):
                     more = conn.recv(self.READ_BYTES)

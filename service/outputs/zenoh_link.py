@@ -47,12 +47,18 @@ class ZenohLink:
                                   "endpoints ([zenoh] listen)") from None
         p = settings.prefix
         self.keys = {k: f"{p}/{k}" for k in ("prediction", "advisory", "status", "sphere", "alive")}
-        self.pubs = {k: self.session.declare_publisher(v) for k, v in self.keys.items() if k != "alive"}
-        self.token = self.session.liveliness().declare_token(self.keys["alive"])
         self.sub = None
         self.thread = None
-        if settings.state_key:
-            self.sub = self.session.declare_subscriber(settings.state_key, zenoh.handlers.RingChannel(settings.ring))
+        try:
+            self.pubs = {k: self.session.declare_publisher(v) for k, v in self.keys.items() if k != "alive"}
+            self.token = self.session.liveliness().declare_token(self.keys["alive"])
+            if settings.state_key:
+                self.sub = self.session.declare_subscriber(settings.state_key,
+                                                           zenoh.handlers.RingChannel(settings.ring))
+        except Exception:
+            self.session.close()  # nothing declared so far outlives the failed start
+            raise
+        if self.sub is not None:
             self.thread = threading.Thread(target=self._run, args=(self.sub.handler,), name="rx-zenoh", daemon=True)
             self.thread.start()
 

@@ -27,6 +27,8 @@ from tablegen.atmosphere import G0
 
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
+#: MAV_COMP_ID_ONBOARD_COMPUTER: the component id this service sends as (so its own messages are never input).
+COMPONENT_ID = 191
 #: NAMED_VALUE_FLOAT names under which ``tablegen simulate --out FILE.tlog`` records the blade controls [rad].
 CONTROL_NAMES = {"QSAM_TH0": "theta0", "QSAM_A1": "A1", "QSAM_B1": "B1"}
 
@@ -140,12 +142,31 @@ def _decode_all(data: bytes, counters: Counters):
     return out
 
 
+def is_vehicle_heartbeat(m) -> bool:
+    """A HEARTBEAT from a vehicle: neither a ground station nor a component without an autopilot."""
+    return m.get_type() == "HEARTBEAT" and m.type != MAV_TYPE_GCS and m.autopilot != MAV_AUTOPILOT_INVALID
+
+
+def label_text(raw) -> str:
+    """A MAVLink char[] field (a NAMED_VALUE_FLOAT name, a PARAM_VALUE id) as text, without its padding."""
+    return (raw.decode(errors="replace") if isinstance(raw, bytes | bytearray) else str(raw)).rstrip("\x00")
+
+
+def message_time(m, tfield, scale) -> float:
+    """A message's vehicle time [s] from its ``FIELDS`` time field; NaN without one, or for a Unix-epoch
+    microsecond stamp (not a boot time)."""
+    if tfield is None:
+        return math.nan
+    raw = getattr(m, tfield)
+    return raw * scale if raw < EPOCH_USEC or scale != 1e-6 else math.nan
+
+
 def choose_vehicle(msgs, system_id=None):
     """``(sysid, compid or None, description)`` of the vehicle among decoded messages (module docstring)."""
     beats = Counter()
     kinds = {}
     for m in msgs:
-        if m.get_type() == "HEARTBEAT" and m.type != MAV_TYPE_GCS and m.autopilot != MAV_AUTOPILOT_INVALID:
+        if is_vehicle_heartbeat(m):
             key = (m.get_srcSystem(), m.get_srcComponent())
             beats[key] += 1
             kinds[key] = (m.type, m.autopilot)
@@ -197,12 +218,10 @@ def read_tlog(path, data: bytes, *, system_id=None) -> TelemetryLog:
             counters.drop("unknown_message", name)
             continue
         if name == "PARAM_VALUE":
-            pid = m.param_id
-            params[pid.decode(errors="replace") if isinstance(pid, bytes) else str(pid)] = float(m.param_value)
+            params[label_text(m.param_id)] = float(m.param_value)
             continue
         if name == "NAMED_VALUE_FLOAT":
-            label = m.name.decode(errors="replace") if isinstance(m.name, bytes) else str(m.name)
-            label = label.rstrip("\x00")
+            label = label_text(m.name)
             if label in CONTROL_NAMES:
                 rec.add("NVF:" + label, m.time_boot_ms * 1e-3, (m.value,), ("value",))
             continue
@@ -210,10 +229,7 @@ def read_tlog(path, data: bytes, *, system_id=None) -> TelemetryLog:
         if spec is None:
             continue
         tfield, scale, fields = spec
-        t = math.nan
-        if tfield is not None:
-            raw = getattr(m, tfield)
-            t = raw * scale if raw < EPOCH_USEC or scale != 1e-6 else math.nan
+        t = message_time(m, tfield, scale)
         row = tuple(getattr(m, f, 0) for f in fields)
         rec.add(name, t, row, fields)
     tables, segments = rec.finish(counters, strict=True)
