@@ -151,7 +151,7 @@ def main() -> None:
 
     import tablegen.build as tb
     from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
-    from tablegen.table import open_table
+    from tablegen.table import LEVEL_FLOOR_DB, open_table
 
     load0 = os.getloadavg()[0]
     t_all = time.perf_counter()
@@ -203,7 +203,9 @@ def main() -> None:
         with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as ex:
             for f in as_completed([ex.submit(_direct, t) for t in tasks]):
                 key, lv, reason, _, cpu = f.result()
-                direct[key], reasons[key] = lv, reason
+                direct[key] = lv
+                if reason:
+                    reasons[key] = reason
                 cpu_direct += cpu
         direct_s = time.perf_counter() - t0
         print(
@@ -213,7 +215,7 @@ def main() -> None:
         result = {"grid": grid.name, "grid_shape": list(grid.shape), "grid_points": grid.n_points,
                   "sphere_step_deg": step, "loud_within_db": LOUD_DB, "regions": {},
                   "not_in_overall": [r.name for r in regions if not r.overall]}  # fmt: skip
-        overall = {m: {"err": [], "err_all": [], "max": (-1.0, None), "max_all": (-1.0, None)} for m in METRICS}
+        overall = {m: {"err": [], "err_all": [], "max": (-1.0, None)} for m in METRICS}
         print()
         print(
             f"absolute error of the interpolated table at half-way points [dB]; 'loud' = directions within "
@@ -233,14 +235,15 @@ def main() -> None:
             per_point = []
             for m in METRICS:
                 errs, errs_all = [], []
-                best, best_all = (-1.0, None), (-1.0, None)
+                best = (-1.0, None)
                 for n, (pm, pa, pk, kind) in enumerate(pts):
                     lv = direct[(r.name, n)]
                     look = t.level(pm, pa, pk, d, metric=m)
                     if lv is None or not np.all(np.isfinite(look.values)):
                         continue
-                    v = lv[m].copy()
-                    v[:, 0] = v[:, 0].mean()  # the table's pole rows are averaged over azimuth
+                    # as the reader gives them: floored at LEVEL_FLOOR_DB, the pole rows averaged over azimuth
+                    v = np.maximum(lv[m], LEVEL_FLOOR_DB)
+                    v[:, 0] = v[:, 0].mean()
                     v[:, -1] = v[:, -1].mean()
                     e = np.abs(look.values - v)
                     loud = v >= np.nanmax(v) - LOUD_DB
@@ -250,7 +253,6 @@ def main() -> None:
                     where = (float(e[i, j]), (pm, math.degrees(pa), pk / ct0, kind, math.degrees(t.azimuth[i]),
                                               math.degrees(t.elevation[j]), float(v[i, j])))  # fmt: skip
                     best = max(best, where, key=lambda x: x[0])
-                    best_all = max(best_all, (float(e.max()), where[1]), key=lambda x: x[0])
                     if m in LIMITS:
                         per_point.append((m, pm, math.degrees(pa), pk / ct0, kind, float(e[loud].max()),
                                           float(np.nanmax(v))))  # fmt: skip
@@ -265,19 +267,20 @@ def main() -> None:
                             "kind": w[3], "azimuth_deg": round(w[4], 1), "elevation_deg": round(w[5], 1),
                             "level_db": round(w[6], 1)}  # fmt: skip
                 reg[SHORT[m]] = st
-                if not r.overall:
+                print(f"{r.name:<13s} {SHORT[m]:<7s} {st['max']:8.2f} {st['p99']:8.2f} {st['max_all_dirs']:8.2f} "
+                      f"{st['p99_all_dirs']:8.2f}  mu {w[0]:.4f} alpha {w[1]:+.2f} deg C_T {w[2]:.3f} "
+                      f"({w[3]}), az {w[4]:.0f} el {w[5]:+.0f} deg, {w[6]:.1f} dB")  # fmt: skip
+                if not r.overall:  # reported alone (its row above), not in the overall numbers
                     continue
                 o = overall[m]
                 o["err"].append(ea)
                 o["err_all"].append(eall)
                 o["max"] = max(o["max"], (best[0], r.name), key=lambda x: x[0])
-                print(f"{r.name:<13s} {SHORT[m]:<7s} {st['max']:8.2f} {st['p99']:8.2f} {st['max_all_dirs']:8.2f} "
-                      f"{st['p99_all_dirs']:8.2f}  mu {w[0]:.4f} alpha {w[1]:+.2f} deg C_T {w[2]:.3f} "
-                      f"({w[3]}), az {w[4]:.0f} el {w[5]:+.0f} deg, {w[6]:.1f} dB")  # fmt: skip
             t.close()
             failed = sum(1 for n in range(len(pts)) if direct[(r.name, n)] is None)
             reg.update(nodes=[int(mu.size), int(al.size), int(ct.size)], halfway_points=len(pts),
-                       halfway_failed=failed, what=r.what)  # fmt: skip
+                       halfway_failed=failed, what=r.what,
+                       failure_reasons=sorted({v for (name, _), v in reasons.items() if name == r.name}))
             result["regions"][r.name] = reg
             if args.points:
                 for m, pm, pa, pk, kind, e, mx in sorted(per_point, key=lambda x: -x[5]):

@@ -477,7 +477,7 @@ class Table:
         with np.errstate(invalid="ignore"):
             # levels below 0 dB at r_ref are inaudible; flooring them bounds the interpolation in dB toward the
             # silent axis of a hovering rotor (about -180 dB at the poles at mu = 0; docs/table-format.md)
-            a = np.where(np.isnan(a), a, np.maximum(a, np.float32(LEVEL_FLOOR_DB))).astype(np.float32)
+            a = np.maximum(a, np.float32(LEVEL_FLOOR_DB), out=a)  # NaN stays NaN
         with np.errstate(invalid="ignore"):
             a[:, 0] = a[:, 0].mean(axis=0)
             a[:, -1] = a[:, -1].mean(axis=0)
