@@ -74,3 +74,28 @@ def test_record_that_is_not_a_whole_number_of_revolutions_is_refused():
     p, dt = _tones([1], [1.0])
     with pytest.raises(InputRangeError, match="integer number of revolutions"):
         noise_metrics(p[:-7], dt, BPF, revolution_frequency=F_REV)
+
+
+def test_harmonic_levels_from_bin_amplitudes_equal_noise_metrics_of_the_record():
+    """``harmonic_levels`` (the table point's metrics from the complex bins of one revolution, seed §2.3.1)
+    against the tested ``noise_metrics`` of the same band-limited record (content up to 40 x BPF, as in a
+    table point): OASPL, LF, BVISPL, dBA and every harmonic's mean square agree; and a lone tone of amplitude
+    A at harmonic h has the mean square A^2 / 2."""
+    from tablegen.acoustics.metrics import harmonic_levels, level_db
+
+    rng = np.random.default_rng(3)
+    nb, f_rev, n = 2, 6.51, 1024  # the Bell 206B-3: 2 blades, BPF 13.02 Hz
+    bins = 40 * nb
+    spec = np.zeros(n // 2 + 1, complex)
+    spec[1:bins + 1] = (rng.normal(size=bins) + 1j * rng.normal(size=bins)) * 10.0 ** rng.uniform(0, 3, bins)
+    p = np.fft.irfft(spec, n)  # one revolution, sampled n times [Pa]
+    c = np.fft.rfft(p)[: bins + 1] / n
+    got = harmonic_levels(c, nb, f_rev)
+    ref = noise_metrics(p, 1.0 / (n * f_rev), nb * f_rev, revolution_frequency=f_rev)
+    for a, b in zip(got[:4], (ref.oaspl_db, ref.lf_db, ref.bvispl_db, ref.oaspl_dba), strict=True):
+        assert a == pytest.approx(b, abs=1e-9)
+    np.testing.assert_allclose(level_db(got[4]), ref.harmonic_db, atol=1e-9)
+    tone = np.zeros(bins + 1, complex)
+    tone[3 * nb] = 0.5 * 2.0  # c = A/2 for a cosine of amplitude A = 2 Pa at the 3rd BPF harmonic
+    ms = harmonic_levels(tone, nb, f_rev)[4]
+    assert ms[2] == pytest.approx(2.0**2 / 2) and np.count_nonzero(ms) == 1
