@@ -798,6 +798,11 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
         else:
             _init_worker_local(ctx)
             results = [_run_block(j) for j in lf_jobs + (jobs_of("bvi") if "bvi" in s.sources else [])]
+    except BaseException:
+        if pool is not None:  # the queued radiation jobs are not waited for
+            pool.shutdown(cancel_futures=True)
+            pool = None
+        raise
     finally:
         if pool is not None:
             pool.shutdown()

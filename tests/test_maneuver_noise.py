@@ -253,3 +253,25 @@ def test_comparison_grids_cover_the_pullups(name):
     assert grid.density == pytest.approx(rho, rel=1e-6)
     for axis, flown in ((grid.mu, sim.mu), (grid.alpha_tpp, sim.alpha_tpp), (grid.ct, sim.ct)):
         assert axis[0] <= flown.min() and flown.max() <= axis[-1], name
+
+
+@pytest.mark.slow
+def test_worker_processes_give_the_same_bvi_record(steady):
+    """The bvi source in worker processes (the Biot-Savart batches in the pool, at most
+    ``MAX_BATCHES_IN_FLIGHT`` at once; each radiation job with its window of the loads) gives the record of
+    one process."""
+    import tablegen.wake.maneuver as wm
+
+    traj, _ = steady
+    mic = [Microphone("ahead", (400.0, 30.0, -1.2))]
+    settings = dict(sources=("bvi",), wake="quasi-steady", block_revs=2, ground=False)
+    one = maneuver_noise(traj, mic, ManeuverNoiseSettings(workers=1, **settings))
+    limit = wm.MAX_BATCHES_IN_FLIGHT
+    wm.MAX_BATCHES_IN_FLIGHT = 1  # collected while the batches are being made (the main process's module)
+    try:
+        two = maneuver_noise(traj, mic, ManeuverNoiseSettings(workers=2, **settings))
+    finally:
+        wm.MAX_BATCHES_IN_FLIGHT = limit
+    bvi = one.pressure["ahead"]["bvi"]
+    assert one.start == two.start and np.max(np.abs(bvi)) > 0.1  # Pa: a real BVI signal
+    np.testing.assert_allclose(two.pressure["ahead"]["bvi"], bvi, rtol=0, atol=1e-9 * np.max(np.abs(bvi)))

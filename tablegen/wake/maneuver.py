@@ -483,6 +483,11 @@ class ManeuverBladeLoads:
         return self._highpass(self.drag - self.drag_lf)
 
 
+#: Biot-Savart batches at most in an executor at once (with ``executor=``): each holds its inputs, about
+#: 10 MB; the moderate pull-up's 196 batches held 1.9 GB when all were queued at once.
+MAX_BATCHES_IN_FLIGHT = 8
+
+
 def _induced_batch(points, starts, ends, gamma, core_radius, vatistas_n, backend):
     """Biot-Savart of one batch of wake steps (a top-level function, so worker processes can run it)."""
     from tablegen.wake.biot_savart import vatistas_segments_batched
@@ -583,7 +588,14 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
     zc = -(1.0 - x) * radius * math.sin(a0)
     lam_w = np.empty((n_steps + 1, nb, x.size))
     buf_n, buf_nodes, buf_gam = [], [], []
-    pending = []
+    pending = []  # (steps, future) of the batches in the executor, the oldest first
+
+    def collect(keep):
+        """The oldest batches' results into lam_w, until at most ``keep`` are in flight (their inputs, about
+        10 MB a batch, are held until then)."""
+        while len(pending) > keep:
+            idx, fut = pending.pop(0)
+            lam_w[idx] = (-fut.result()[..., 2] / rotor.tip_speed).reshape(idx.size, nb, x.size)
 
     def flush():
         if not buf_n:
@@ -610,6 +622,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
             lam_w[idx] = (-_induced_batch(*job)[..., 2] / rotor.tip_speed).reshape(bsz, nb, x.size)
         else:
             pending.append((idx, executor.submit(_induced_batch, *job)))
+            collect(MAX_BATCHES_IN_FLIGHT)
         buf_n.clear()
         buf_nodes.clear()
         buf_gam.clear()
@@ -625,8 +638,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
         if len(buf_n) >= chunk:
             flush()
     flush()
-    for idx, fut in pending:
-        lam_w[idx] = (-fut.result()[..., 2] / rotor.tip_speed).reshape(idx.size, nb, x.size)
+    collect(0)
     common = {"rho": rho, "chord": rotor.chord, "lift_slope": rotor.lift_slope,
               "drag_coefficient": rotor.drag_coefficient, "omega": rotor.omega, "radius": radius,
               "mu": np.asarray(cond.mu)[:, :, None], "theta0": np.asarray(cond.theta0)[:, :, None],
