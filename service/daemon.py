@@ -144,8 +144,9 @@ class Prewarm:
                     s = d.live.peek(sample.t)
                 else:
                     s = sample_from_json(json.loads(payload), aircraft=d.pipe.aircraft)
-                if not s.stale:
-                    json.dumps(prediction_json(d.pipe.rehearse(s.t, **s.inputs), s))
+                if s.stale:  # nothing to predict (counted only when a prediction was rehearsed)
+                    return
+                json.dumps(prediction_json(d.pipe.rehearse(s.t, **s.inputs), s))
                 with d.health.lock:
                     d.health.rehearsals[self.link] += 1
             except Exception as exc:  # a rehearsal never stops the daemon

@@ -199,6 +199,7 @@ class LiveState:
         self._forced: list = []
         self._last_trigger = -math.inf
         self._prev_velocity = None  # (t, vn, ve, vd) of the sample before (the derived specific force)
+        self._velocity_before = None  # the one the latest sample used (for peek)
         self.clock = -math.inf
 
     # ------------------------------------------------------------------ messages in
@@ -352,8 +353,11 @@ class LiveState:
 
     def peek(self, t: float) -> LiveSample:
         """:meth:`sample` without its effect (the velocity kept for the next derived specific force): the
-        daemon's pre-warm (service/daemon.py)."""
+        daemon's pre-warm (service/daemon.py). At the latest sample's time it builds that sample again, from
+        the velocity that sample was derived from."""
         prev = self._prev_velocity
+        if prev is not None and t <= prev[0]:
+            self._prev_velocity = self._velocity_before
         try:
             return self.sample(t)
         finally:
@@ -418,6 +422,7 @@ class LiveState:
             # no accelerometer: the ground velocity differentiated (backward, from the sample before), minus
             # gravity, in body axes -- the replay's derived specific force (service/state.py)
             prev, self._prev_velocity = self._prev_velocity, (t, vn, ve, vd)
+            self._velocity_before = prev
             if prev is not None and t > prev[0]:
                 dt = t - prev[0]
                 fx, _fy, fz = _body_from_ned(phi, theta, psi, (vn - prev[1]) / dt, (ve - prev[2]) / dt,

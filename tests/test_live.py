@@ -118,8 +118,12 @@ def test_without_an_accelerometer_the_specific_force_is_derived_from_the_velocit
         got = peeking.add_message(m)
         peeked += got
         for smp in got:
-            assert peeking.peek(smp.t).inputs.keys() == smp.inputs.keys()
-    assert [s.inputs for s in peeked] == [s.inputs for s in samples[:len(peeked)]] and len(peeked) > 100
+            again = peeking.peek(smp.t)  # the same sample again, its derived specific force too
+            assert again.inputs.keys() == smp.inputs.keys()
+            assert again.stale == smp.stale
+            np.testing.assert_equal(again.inputs, smp.inputs)
+    np.testing.assert_equal([s.inputs for s in peeked], [s.inputs for s in samples[:len(peeked)]])
+    assert len(peeked) > 100 and sum(not s.stale for s in peeked) > 100
 
 
 def test_latest_mode_holds_inputs_without_waiting(tlog):

@@ -113,6 +113,7 @@ def test_a_rehearsal_changes_nothing_that_follows(replay_table, samples, tmp_pat
         t2.close()
     assert any(a["events"] for a in ref)
     for a, b in zip(ref, got, strict=True):
-        assert {k: v for k, v in a.items() if k != "events"} == {k: v for k, v in b.items() if k != "events"}
+        np.testing.assert_equal({k: v for k, v in b.items() if k != "events"},
+                                {k: v for k, v in a.items() if k != "events"})  # NaN equal to NaN
         assert [(e.kind, e.observer, e.time, e.level_db) for e in a["events"]] == \
             [(e.kind, e.observer, e.time, e.level_db) for e in b["events"]]
