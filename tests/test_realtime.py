@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import struct
+from pathlib import Path
 
 import pytest
 
@@ -36,14 +37,16 @@ def test_a_missing_or_wrong_device_is_a_reason_not_an_exception(tmp_path):
     assert req is None and "does not exist" in why and "no-such-device" in why
     req, why = request_cpu_latency(0, str(tmp_path))  # a directory
     assert req is None and str(tmp_path) in why
+    # a file this user may not write: a read-only one, or for root (who may write those) a read-only sysfs file
     locked = tmp_path / "locked"
     locked.write_bytes(b"")
     locked.chmod(0o400)
+    if os.geteuid() == 0:
+        locked = Path("/sys/kernel/notes")
+        if not locked.exists():
+            pytest.skip("no file here that root cannot write (/sys/kernel/notes)")
     req, why = request_cpu_latency(0, str(locked))
-    if os.geteuid() != 0:  # root may write a read-only file
-        assert req is None and "permission denied" in why and "udev" in why
-    elif req is not None:
-        req.close()
+    assert req is None and "permission denied" in why and "udev" in why and str(locked) in why
 
 
 def test_the_daemon_runs_without_the_request_and_says_why(replay_table, tmp_path, monkeypatch, capfd):
