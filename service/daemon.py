@@ -61,18 +61,19 @@ class Prewarm:
     """``[daemon] prewarm``: rehearse the last prediction of a link just before its next state is due.
 
     On a machine whose idle CPUs lose their caches (docs/service.md §6: a virtual machine's halted vCPU), the
-    first prediction after 20 ms asleep ran 4-7x slower than back to back. A periodic input (the 50 Hz
-    ATTITUDE, a 50 Hz zenoh state) says when the next state will come. :data:`LEAD_S` before it, the thread
-    that will take the state (the MAVLink receive thread, or the work loop for zenoh) rehearses the last one:
-    it decodes its packet again (a spare MAVLink parser, or ``json.loads``), builds its sample again
-    (:meth:`service.live.LiveState.peek`, or :func:`service.live.sample_from_json`), predicts it
-    (:meth:`service.pipeline.Pipeline.rehearse`, which keeps the advisories and the solver's warm start as they
-    were) and encodes its JSON, publishing nothing. Then it polls, instead of sleeping, until the state comes,
-    at most :data:`WINDOW_S` after it was due. The cost is one more prediction and at most
-    ``LEAD_S + WINDOW_S`` of polling per period (10-20 % of a core at 50 Hz).
+    daemon's whole path after 20 ms asleep ran about 5x slower than back to back (1.40 against 0.26 ms). A
+    periodic input (the 50 Hz ATTITUDE, a 50 Hz zenoh state) says when the next state will come.
+    :data:`LEAD_S` before it, the thread that will take the state (the MAVLink receive thread, or the work
+    loop for zenoh) rehearses the last one: it decodes its packet again (a spare MAVLink parser, or
+    ``json.loads``), builds its sample again (:meth:`service.live.LiveState.peek`, or
+    :func:`service.live.sample_from_json`), predicts it (:meth:`service.pipeline.Pipeline.rehearse`, which
+    keeps the advisories and the solver's warm start as they were) and encodes its JSON, publishing nothing.
+    Then it polls, instead of sleeping, until the state comes, at most :data:`WINDOW_S` after it was due. The
+    cost is one more prediction and at most ``LEAD_S + WINDOW_S`` of polling per period (measured at 50 Hz:
+    9.6-14.5 % of a core against 7.5-7.9 %).
 
-    The period is the median gap between the link's last :data:`HISTORY` predictions; none is assumed when it
-    is outside :data:`PERIOD_RANGE_S` or the input has been silent for two periods.
+    The period is the median of the :data:`HISTORY` gaps between the link's last predictions; none is assumed
+    when it is outside :data:`PERIOD_RANGE_S` or the next state is two periods overdue.
     """
 
     LEAD_S = 0.003
