@@ -42,6 +42,9 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from tests.conftest import free_ports  # noqa: E402  (loopback ports free for TCP and UDP)
+
 os.environ["MAVLINK20"] = "1"
 CONFIG = """
 [table]
@@ -76,25 +79,12 @@ stale_after_s = 2.0
 """
 
 
-def free_ports(n):
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
-
-
 def zconf(connect=(), listen=()):
-    import zenoh
+    """A peer session on the given loopback endpoints, no multicast scouting (the daemon's own settings)."""
+    from service.config import ZenohSettings
+    from service.outputs.zenoh_link import session_config
 
-    c = zenoh.Config()
-    c.insert_json5("mode", '"peer"')
-    c.insert_json5("scouting/multicast/enabled", "false")
-    c.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    c.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    return c
+    return session_config(ZenohSettings(listen=tuple(listen), connect=tuple(connect)))
 
 
 def pct(x):

@@ -19,7 +19,6 @@ import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from service.outputs.csv_sink import column_name  # noqa: F401  (the CSV's column prefixes, used by bench/)
 from tablegen.errors import UserError
 
 

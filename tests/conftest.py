@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import sys
 from pathlib import Path
 
@@ -63,3 +64,25 @@ def cyclic_climb_tlog(tmp_path_factory):
                 str(out))
     assert p.returncode == 0, p.stderr
     return out
+
+
+def free_ports(n: int) -> list[int]:
+    """``n`` loopback ports free for TCP and UDP now (for the daemon's zenoh, MAVLink and Prometheus ends;
+    the bench uses it too)."""
+    socks = []
+    try:
+        while len(socks) < 2 * n:
+            t = socket.socket()
+            t.bind(("127.0.0.1", 0))
+            u = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                u.bind(("127.0.0.1", t.getsockname()[1]))
+            except OSError:  # taken for UDP: another one
+                t.close()
+                u.close()
+                continue
+            socks += [t, u]
+        return [s.getsockname()[1] for s in socks[::2]]
+    finally:
+        for s in socks:
+            s.close()

@@ -19,22 +19,14 @@ import urllib.request
 import numpy as np
 import pytest
 
-from tests.conftest import REPO
+from service.config import ZenohSettings
+from service.outputs.zenoh_link import session_config
+from tests.conftest import REPO, free_ports
 from tests.test_replay import CONFIG, qsam, read_csv
 
 zenoh = pytest.importorskip("zenoh")
 pytest.importorskip("pymavlink")
 os.environ["MAVLINK20"] = "1"
-
-
-def free_ports(n):
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
 
 
 class Live:
@@ -82,10 +74,7 @@ cpu_latency_us = 0
                                       "--table", str(table), "--mavlink", f"udpin:127.0.0.1:{self.mport}",
                                       "--gcs", f"udpout:127.0.0.1:{self.gport}"],
                                      cwd=REPO, stdout=subprocess.PIPE, stderr=self.err, text=True)  # fmt: skip
-        c = zenoh.Config()
-        c.insert_json5("mode", '"peer"')
-        c.insert_json5("scouting/multicast/enabled", "false")
-        c.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{self.zport}"]))
+        c = session_config(ZenohSettings(listen=(), connect=(f"tcp/127.0.0.1:{self.zport}",)))
         self.preds, self.status, self.alive, self.spheres = [], [], [], []
         self.z = zenoh.open(c)
         self.subs = [

@@ -58,7 +58,7 @@ def test_the_daemon_runs_without_the_request_and_says_why(replay_table, tmp_path
     import service.realtime
     from service.config import load_service_config
     from service.daemon import Daemon
-    from tests.test_daemon import free_ports
+    from tests.conftest import free_ports
     from tests.test_replay import CONFIG
 
     monkeypatch.setattr(service.realtime, "DEVICE", str(tmp_path / "cpu_dma_latency"))
