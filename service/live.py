@@ -461,7 +461,9 @@ class LiveState:
         bad = tuple(k for k in REQUIRED if stale[k] or not math.isfinite(vals[k]))
         inputs = {"rho": rho, "u": u, "w": w, "q": q, "fx": fx, "fz": fz, "theta": theta, "omega": omega,
                   "theta0": controls.get("theta0"), "B1": controls.get("B1"), "heading": heading, "roll": roll,
-                  "track": track, "position": position}
+                  "track": track, "position": position,
+                  # the rotor's velocity through the air, NED, sideslip included (the replay's, service/pipeline.py)
+                  "air_velocity": (vn - wn, ve - we, vd - wd) if vel is not None else None}
         if vel is not None:
             airspeed = math.sqrt((vn - wn) ** 2 + (ve - we) ** 2 + (vd - wd) ** 2)
             flight_path = math.atan2(-(vd - wd), math.hypot(vn - wn, ve - we))

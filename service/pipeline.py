@@ -243,9 +243,12 @@ class Pipeline:
 
     # ------------------------------------------------------------------ one sample (live)
     def step(self, t, *, rho, u, w, q, fx, fz, theta, omega=None, theta0=None, B1=None, heading=0.0, roll=0.0,
-             track=None, position=None):
+             track=None, position=None, air_velocity=None):
         """One live prediction: a dict with the Q-SAM state, flags, per-observer ``levels``, ``geometry``
-        (:meth:`_geometry_rows`) and advisory ``events`` (levels and geometry empty outside the model)."""
+        (:meth:`_geometry_rows`) and advisory ``events`` (levels and geometry empty outside the model).
+
+        ``air_velocity`` (north, east, down) [m/s] is the rotor's velocity through the air, sideslip included
+        (the ground velocity minus the wind, as :meth:`run` takes it); without it, (u, 0, w) rotated to NED."""
         tp, out = self._map(t, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1)
         if not (math.isfinite(tp.mu) and math.isfinite(tp.alpha_tpp) and math.isfinite(tp.ct) and tp.ct > 0):
             return out
@@ -256,7 +259,7 @@ class Pipeline:
         geo = observer_geometry_one(self.observers, pitch=theta, tpp_tilt=tp.tpp_tilt, b1=tp.b1, heading=heading,
                                     roll=roll, track=track, position=pos, default_distance=self.r_ref,
                                     ground_down=self.ground_down,
-                                    velocity=_body_to_ned(u, w, theta, heading, roll),
+                                    velocity=_live_air_velocity(air_velocity, u, w, theta, heading, roll),
                                     speed_of_sound=self.config.propagation.speed_of_sound)  # fmt: skip
         met, outside = self._levels_at(tp.mu, tp.alpha_tpp, tp.ct, geo, 0)
         out["geometry"] = self._geometry_rows(t, geo, 0)
@@ -346,7 +349,9 @@ class Pipeline:
         geo = observer_geometry(self.observers, pitch=theta, tpp_tilt=np.nan_to_num(tp.tpp_tilt),
                                 b1=np.nan_to_num(tp.b1), heading=heading, roll=roll, track=track, position=position,
                                 default_distance=self.r_ref, ground_down=self.ground_down,
-                                velocity=_body_to_ned(u, w, theta, heading, roll), speed_of_sound=c)  # fmt: skip
+                                velocity=_live_air_velocity([d.get("air_velocity") for d in ins], u, w, theta, heading,
+                                                            roll),
+                                speed_of_sound=c)  # fmt: skip
         _, outside_env, met = self._series_levels(tp, geo, valid)
         mets = {m: np.asarray(getattr(met, m)) for m in LEVELS}
         outs = []
@@ -412,6 +417,19 @@ def _body_to_ned(u, w, theta, psi, phi):
     ct, st, cp, sp, cf, sf = np.cos(th), np.sin(th), np.cos(ps), np.sin(ps), np.cos(ph), np.sin(ph)
     return np.stack(np.broadcast_arrays(u * ct * cp + w * (cf * st * cp + sf * sp),
                                         u * ct * sp + w * (cf * st * sp - sf * cp), -u * st + w * cf * ct), axis=-1)
+
+
+def _live_air_velocity(given, u, w, theta, psi, phi):
+    """The velocity through the air of live samples, NED [m/s]: ``given`` (one sample's (n, e, d), or a list of
+    them or None per sample) where it is finite, else (u, 0, w) rotated to NED (:func:`_body_to_ned`) -- the
+    rule of :func:`_air_velocity_ned` for the replay."""
+    if given is None or isinstance(given, tuple):  # one sample
+        if given is not None and all(math.isfinite(x) for x in given):
+            return given
+        return _body_to_ned(u, w, theta, psi, phi)
+    body = _body_to_ned(u, w, theta, psi, phi)
+    v = np.array([(math.nan,) * 3 if g is None else g for g in given], dtype=float).reshape(-1, 3)
+    return np.where(np.all(np.isfinite(v), axis=1)[:, None], v, body)
 
 
 def _air_velocity_ned(state):

@@ -49,6 +49,7 @@ def _assert_same_state(samples, st, skip=0):
 def test_live_state_of_a_replayed_log_equals_the_replay_state(tlog):
     """Issue: the live state of a replayed tlog equals the replay's, so that the predictions agree. The replay
     interpolates every input onto the attitude times; align = "interpolate" waits for the next samples."""
+    from service.pipeline import _air_velocity_ned
     from service.state import build_state
     from service.telemetry import read_log
     from tablegen.aircraft import load_aircraft
@@ -56,6 +57,9 @@ def test_live_state_of_a_replayed_log_equals_the_replay_state(tlog):
     st = build_state(read_log(tlog), aircraft=load_aircraft())
     live, samples = _live(_messages(tlog), align="interpolate")
     _assert_same_state(samples, st)
+    # the velocity through the air the ground observers' geometry uses: the replay's, sideslip included
+    np.testing.assert_allclose([s.inputs["air_velocity"] for s in samples], _air_velocity_ned(st), rtol=1e-9,
+                               atol=1e-9)  # fmt: skip
     assert not any(s.stale for s in samples)
     assert live.vehicle == (1, 1)
 

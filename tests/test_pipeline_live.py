@@ -117,3 +117,34 @@ def test_a_rehearsal_changes_nothing_that_follows(replay_table, samples, tmp_pat
                                 {k: v for k, v in a.items() if k != "events"})  # NaN equal to NaN
         assert [(e.kind, e.observer, e.time, e.level_db) for e in a["events"]] == \
             [(e.kind, e.observer, e.time, e.level_db) for e in b["events"]]
+
+
+def test_sideslip_moves_the_ground_observer_the_same_way_in_a_burst_and_one_at_a_time(replay_table, samples,
+                                                                                      tmp_path):
+    """With 5 m/s of sideslip in the air velocity (a crosswind), the ground microphone's emission geometry
+    moves (the rotor moves through the air sideways, docs/frames.md), identically in ``step`` and
+    ``step_many``; without ``air_velocity`` the samples give the geometry of (u, 0, w)."""
+    t1, one = _pipeline(replay_table, tmp_path)
+    t2, many = _pipeline(replay_table, tmp_path)
+    t3, plain = _pipeline(replay_table, tmp_path)
+    try:
+        slipped = []
+        for s in samples[:60]:
+            n, e, d = s.inputs["air_velocity"]
+            psi = s.inputs["heading"]
+            slipped.append((s.t, {**s.inputs, "air_velocity": (n - 5.0 * math.sin(psi), e + 5.0 * math.cos(psi), d)}))
+        ref = [one.step(t, **ins) for t, ins in slipped]
+        got = many.step_many(slipped)
+        base = [plain.step(t, **{**ins, "air_velocity": None}) for t, ins in slipped]
+    finally:
+        t1.close()
+        t2.close()
+        t3.close()
+    moved = []
+    for a, b, c in zip(ref, got, base, strict=True):
+        np.testing.assert_allclose(b["geometry"]["mic ahead"], a["geometry"]["mic ahead"], rtol=1e-9, atol=1e-9)
+        for m, v in a["levels"]["mic ahead"].items():
+            assert b["levels"]["mic ahead"][m] == pytest.approx(v, abs=1e-4)
+        moved.append(abs(a["geometry"]["mic ahead"][0] - c["geometry"]["mic ahead"][0]))
+    assert min(moved) > 1e-4  # rad: the sideslip turns the emission direction
+    assert all(math.isfinite(a["geometry"]["mic ahead"][0]) for a in ref)
