@@ -23,7 +23,10 @@ printed line is a JSON object.
 
     .venv/bin/python bench/bench_latency.py --table out/quick.h5 [--rate 5000 --seconds 20] [--long]
         [--ping-gap-ms 20] [--busy-poll] [--no-prewarm] [--no-cpu-latency] [--baseline] [--daemon-cpu N]
-        [--maneuver NAME]
+        [--maneuver NAME] [--observers two|shipped] [--sphere-rate-hz HZ]
+
+The daemon's configuration is configs/service.toml with the bench's links and, by default, two direction
+observers (``--observers shipped``: the shipped six).
 """
 
 from __future__ import annotations
@@ -46,37 +49,31 @@ sys.path.insert(0, str(REPO))
 from tests.conftest import free_ports  # noqa: E402  (loopback ports free for TCP and UDP)
 
 os.environ["MAVLINK20"] = "1"
-CONFIG = """
-[table]
-path = "unused.h5"
-aircraft = "Bell 206B-3"
+sys.path.insert(0, str(REPO / "bench"))
+from service_toml import shipped, to_toml  # noqa: E402
 
-[[observers]]
-name = "30 deg below ahead"
-kind = "direction"
-azimuth_deg = 0.0
-elevation_deg = -30.0
+#: The bench's default observers (``--observers two``): two directions ahead, as in every run in docs/service.md.
+TWO_DIRECTIONS = [
+    {"name": "30 deg below ahead", "kind": "direction", "azimuth_deg": 0.0, "elevation_deg": -30.0},
+    {"name": "horizon ahead", "kind": "direction", "azimuth_deg": 0.0, "elevation_deg": 0.0},
+]
 
-[[observers]]
-name = "horizon ahead"
-kind = "direction"
-azimuth_deg = 0.0
-elevation_deg = 0.0
 
-[advisories]
-bvispl_on_db = 88.0
-
-[output]
-sinks = ["zenoh"]
-
-[zenoh]
-listen = ["tcp/127.0.0.1:{zport}"]
-sphere_rate_hz = {sphere}
-ring = {ring}
-
-[mavlink]
-stale_after_s = 2.0
-"""
+def bench_config(observers, zport, sphere_rate_hz, daemon) -> str:
+    """configs/service.toml with the bench's links (zenoh listening on ``zport``, MAVLink given on the command
+    line, predictions on zenoh only), its ``[daemon]`` settings and, unless ``observers == "shipped"``, the two
+    directions."""
+    cfg = shipped()
+    cfg["table"] = {"path": "unused.h5", "aircraft": "Bell 206B-3"}
+    cfg["output"] = {"sinks": ["zenoh"]}
+    cfg["zenoh"] = {"listen": [f"tcp/127.0.0.1:{zport}"], "sphere_rate_hz": sphere_rate_hz, "ring": 65536}
+    cfg["mavlink"] = {"stale_after_s": 2.0}
+    cfg["daemon"] = {k: v for k, v in daemon.items() if v is not None}
+    cfg.pop("health", None)
+    if observers != "shipped":
+        cfg["observers"] = TWO_DIRECTIONS
+        cfg["advisories"] = {"bvispl_on_db": 88.0}
+    return to_toml(cfg)
 
 
 def zconf(connect=(), listen=()):
@@ -118,6 +115,9 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--long", action="store_true", help="600 s at 5 kHz")
+    ap.add_argument("--observers", choices=("two", "shipped"), default="two",
+                    help="two directions ahead (default), or the shipped configuration's six observers (two ground "
+                    "points, their thresholds)")
     ap.add_argument("--sphere-rate-hz", type=float, default=0.0,
                     help="the daemon's sphere snapshots [Hz] (configs/service.toml: 1; they run on the work loop)")
     ap.add_argument("--busy-poll", action="store_true", help="the daemon with [daemon] busy_poll = true")
@@ -191,8 +191,7 @@ def daemon_run(args, tmp, tlog, settings, sustained):
     res = {}
     zport, mport = free_ports(2)
     cfg = tmp / "service.toml"
-    table = "\n[daemon]\n" + "".join(f"{k} = {str(v).lower()}\n" for k, v in settings.items() if v is not None)
-    cfg.write_text(CONFIG.format(zport=zport, ring=65536, sphere=args.sphere_rate_hz) + table)
+    cfg.write_text(bench_config(args.observers, zport, args.sphere_rate_hz, settings))
 
     pin = None
     if args.daemon_cpu is not None:

@@ -36,7 +36,6 @@ import shutil
 import subprocess
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -56,41 +55,23 @@ from tablegen.maneuver_noise import (  # noqa: E402
 )
 from tablegen.telemetry_out import write_simulation_tlog  # noqa: E402
 
+sys.path.insert(0, str(REPO / "bench"))
+from service_toml import shipped, to_toml  # noqa: E402
+
 LEAD_S = 2.0
-
-
-def _toml_value(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return repr(v)
 
 
 def service_config(mics, table, aircraft_name, ground="hard") -> str:
     """The shipped service configuration with this table, the microphones as ground observers, a hard
     ground (or ``ground``) at the telemetry origin's level and no atmospheric absorption (the FW-H model is
     lossless)."""
-    base = tomllib.loads((REPO / "configs" / "service.toml").read_text())
+    base = shipped()
     base["table"] = {"path": str(table), "aircraft": aircraft_name}
     base.pop("reference", None)
     base["propagation"].update({"absorption": False, "ground": ground, "ground_altitude_m": 0.0})
     base["output"] = {"rate_hz": 10.0, "sinks": []}
     base["observers"] = [{"name": m.name, "kind": "ground", "ned_m": list(m.ned)} for m in mics]
-    out = []
-    for sec, val in base.items():
-        if sec == "observers":
-            continue
-        out.append(f"[{sec}]")
-        out += [f"{k} = {_toml_value(v)}" for k, v in val.items()]
-        out.append("")
-    for o in base["observers"]:
-        out.append("[[observers]]")
-        out += [f"{k} = {_toml_value(v)}" for k, v in o.items()]
-        out.append("")
-    return "\n".join(out)
+    return to_toml(base)
 
 
 def read_replay(path, names):
