@@ -112,6 +112,14 @@ def message(observer: str, level_db: float, actions, metric: str = "BVI") -> str
     return text
 
 
+def may_change(state: AdvisoryState, level_db: float, settings: AdvisorySettings) -> bool:
+    """Whether this level could raise (inactive, at or above ``on_db``) or clear (active, at or below
+    ``off_db``) the advisory; :func:`step` changes it only then, and once the hold time has passed."""
+    if not math.isfinite(level_db):
+        return False
+    return level_db <= settings.off_db if state.active else level_db >= settings.on_db
+
+
 def step(state: AdvisoryState, t: float, level_db: float, observer: str, settings: AdvisorySettings,
          actions=None):
     """Advance one observer's advisory to time t [s] with the level toward it [dB].
@@ -119,17 +127,14 @@ def step(state: AdvisoryState, t: float, level_db: float, observer: str, setting
     ``actions``: the remedy at this sample (:func:`remedy`), or a callable returning it (evaluated only when the
     advisory is raised). Returns ``(new_state, event or None)``.
     """
-    if not math.isfinite(level_db):
+    if not may_change(state, level_db, settings) or t - state.since < settings.hold_s:
         return state, None
-    held = t - state.since >= settings.hold_s
-    if not state.active and level_db >= settings.on_db and held:
+    if not state.active:
         acts = actions() if callable(actions) else (actions or [])
         text = message(observer, level_db, acts, settings.metric)
         return AdvisoryState(True, t, text), AdvisoryEvent("raised", observer, t, level_db, text)
-    if state.active and level_db <= settings.off_db and held:
-        text = f"{settings.metric} toward {observer} cleared ({level_db:.0f} dB)"
-        return AdvisoryState(False, t, ""), AdvisoryEvent("cleared", observer, t, level_db, text)
-    return state, None
+    text = f"{settings.metric} toward {observer} cleared ({level_db:.0f} dB)"
+    return AdvisoryState(False, t, ""), AdvisoryEvent("cleared", observer, t, level_db, text)
 
 
 def run(times, levels, observer: str, settings: AdvisorySettings, actions=None):

@@ -310,8 +310,9 @@ def _int(where, raw, lo, hi, what):
     return raw
 
 
-def _text(where, raw, what, empty=True):
-    if not isinstance(raw, str) or (not empty and not raw.strip()):
+def _text(where, raw, what):
+    """A string, "" allowed (a non-empty one: :func:`_str`)."""
+    if not isinstance(raw, str):
         raise ConfigError(f"{where}: {raw!r}; expected {what}")
     return raw
 
@@ -343,7 +344,7 @@ def _endpoints(where, raw):
 def _zenoh(data) -> ZenohSettings:
     sec = _table(data, "zenoh")
     d = ZenohSettings()
-    prefix = _text("zenoh.prefix", sec.get("prefix", d.prefix), "a key expression prefix such as \"qsam\"", False)
+    prefix = _str("zenoh.prefix", sec.get("prefix", d.prefix), "a key expression prefix such as \"qsam\"")
     if any(c in prefix for c in "*$?#") or prefix.startswith("/") or prefix.endswith("/"):
         raise ConfigError(f"zenoh.prefix: {prefix!r}; expected a plain key such as \"qsam\" (no wildcards, no "
                           "leading or trailing /)")

@@ -161,7 +161,7 @@ class ObserverGeometry:
     image_azimuth: np.ndarray
     image_elevation: np.ndarray
     image_distance: np.ndarray
-    path_distance: np.ndarray | None = None
+    path_distance: np.ndarray
 
 
 def _comoving(r, vel, c):

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from service.advisories import AdvisorySettings, AdvisoryState, remedy, step
+from service.advisories import AdvisorySettings, AdvisoryState, may_change, remedy, step
 from service.observers import observer_geometry, observer_geometry_one
 from service.propagation import band_metrics, propagate_harmonics
 from service.qsam import QsamModel, TablePoint, describe_reasons, map_sample, map_states
@@ -158,8 +158,8 @@ class Pipeline:
         for j, name in enumerate(self.names):
             offset = float(bvispl[j])
             st, cfg = self._adv[name], self.settings[name]
-            if not (offset >= cfg.on_db if not st.active else offset <= cfg.off_db):
-                continue  # the advisory cannot change (advisories.step would return it as it is)
+            if not may_change(st, offset, cfg):
+                continue  # the advisory cannot change: no remedy to look up (advisories.step returns it as is)
             az, el = float(geo.azimuth[i, j]), float(geo.elevation[i, j])
 
             def actions(name=name, az=az, el=el, offset=offset):
@@ -179,7 +179,7 @@ class Pipeline:
     def _geometry_rows(self, t, geo, i) -> dict:
         """Per observer (azimuth, elevation [rad], distance [m], time heard [s], NaN for directions) at sample i."""
         c = self.config.propagation.speed_of_sound
-        path = geo.distance if geo.path_distance is None else geo.path_distance
+        path = geo.path_distance
         return {name: (float(geo.azimuth[i, j]), float(geo.elevation[i, j]), float(geo.distance[i, j]),
                        float(t) + float(path[i, j]) / c if geo.ground[j] else math.nan)
                 for j, name in enumerate(self.names)}  # fmt: skip
