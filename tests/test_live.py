@@ -195,3 +195,30 @@ def test_json_state_is_validated_naming_the_key():
             sample_from_json(bad)
     assert sample_from_json({**good, "q": math.nan}).stale
     assert sample_from_json({**good, "stale": True}).stale
+
+
+def test_the_causal_resampling_rules_on_a_ramp():
+    """``service.state._resample`` (the rules the live state shares), against what they say: a 10 Hz ramp
+    v = 2 t is followed exactly one sample interval ahead by "extrapolate", then held; "latest" holds the last
+    sample; both are stale once it is older than the timeout; with ``strict`` a sample stamped at the time
+    itself is not used; an angle extrapolated across +-pi stays wrapped."""
+    from service.state import _resample
+
+    ts = np.arange(0.0, 1.01, 0.1)
+    vs = 2.0 * ts
+    grid = np.array([0.55, 1.05, 1.1, 1.2, 1.35])
+    v, stale = _resample(ts, vs, grid, timeout=0.3, align="extrapolate")
+    np.testing.assert_allclose(v, [1.1, 2.1, 2.2, 2.2, 2.2], atol=1e-12)  # along the line up to 1.1, then held
+    np.testing.assert_array_equal(stale, [False, False, False, False, True])
+    v, stale = _resample(ts, vs, grid, timeout=0.3, align="latest")
+    np.testing.assert_allclose(v, [1.0, 2.0, 2.0, 2.0, 2.0], atol=1e-12)
+    np.testing.assert_array_equal(stale, [False, False, False, False, True])
+    v, _ = _resample(ts, vs, np.array([0.5]), timeout=0.3, align="latest", strict=True)
+    assert v[0] == pytest.approx(0.8)  # the sample at 0.5 itself is left out: the one before
+    v, _ = _resample(ts, vs, np.array([0.5]), timeout=0.3, align="latest")
+    assert v[0] == pytest.approx(1.0)
+    v, _ = _resample(ts, vs, np.array([0.15]), timeout=0.05, align="extrapolate")
+    assert v[0] == pytest.approx(0.2)  # samples farther apart than the timeout: held, not extrapolated
+    ang = np.array([math.pi - 0.2, math.pi - 0.05])  # heading 171 -> 177 deg: on to 183 deg = -177 deg
+    v, _ = _resample(np.array([0.0, 0.1]), ang, np.array([0.2]), timeout=0.3, angle=True, align="extrapolate")
+    assert v[0] == pytest.approx(-math.pi + 0.1)
