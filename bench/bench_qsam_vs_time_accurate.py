@@ -94,15 +94,14 @@ def exact_lookups(q, names, table_path, every):
     the directions the replay looked up, and the difference exact - interpolated (at the reference sphere, where
     the propagation to the microphone is the same for both) is added to the replay's level; linear in time
     between those samples."""
-    from tablegen.point import Directions, PointSettings, point_noise
+    from tablegen.commands.plot import _settings
+    from tablegen.point import Directions, point_noise
     from tablegen.rotor.tpp import tpp_condition
     from tablegen.table import open_table
 
     tab = open_table(table_path)
     prov = tab.provenance
-    settings = PointSettings()
-    if "[point" in str(prov["grid_toml"]):
-        print("warning: the table's grid overrides point settings; the exact points use the defaults")
+    settings = _settings(tab)  # the exact points at the table's own point settings
     aircraft = load_aircraft()
     rho, c = prov["density_kg_m3"], prov["speed_of_sound_m_s"]
     n = q["t_s"].size
