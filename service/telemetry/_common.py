@@ -24,11 +24,14 @@ Standard streams (fields; every one SI):
 ``collective``      ``thr_in``, ``thr_out`` [0..1]: pilot and output collective of a helicopter (CTUN)
 ==================  =============================================================================
 
-The clock is the vehicle's own (``time_boot_ms``, ``TimeUS``, ...), never a receive time. A record whose
+The clock is the vehicle's own (``time_boot_ms``, ``TimeUS``, ...), never a receive time. A record's time
+must agree with its neighbours: a lone jump that the following records do not confirm is an *outlier*
+(a damaged time stamp), dropped and counted, never a new time base (:func:`time_outliers`). A record whose
 time goes back is dropped as a late packet, unless the clock does not come back within the next records
-(a reboot): that starts a new *segment*. Segments are laid end to end on one increasing timeline, one
-second apart (:data:`SEGMENT_GAP_S`), so the streams' ``t`` never decreases; ``TelemetryLog.segments``
-gives each segment's span on it.
+(a reboot): that starts a new *segment*, as does a confirmed jump forward of more than
+:data:`FORWARD_JUMP_S`. Segments are laid end to end on one increasing timeline, one second apart
+(:data:`SEGMENT_GAP_S`), so the streams' ``t`` never decreases; ``TelemetryLog.segments`` gives each
+segment's span on it.
 """
 
 from __future__ import annotations
@@ -45,8 +48,14 @@ BACK_TOLERANCE_S = 1.0
 LOOKAHEAD = 256
 #: Gap left between two segments on the timeline [s].
 SEGMENT_GAP_S = 1.0
-#: A clock jump forward beyond this within a segment is not believed (a corrupt time stamp) [s].
+#: A confirmed clock jump forward beyond this starts a new segment (the live daemon, which cannot look at the
+#: following records, drops such a record as ``time_jump``) [s].
 FORWARD_JUMP_S = 3600.0
+#: Records on each side of a record (in the log's order, all message types) that its time is compared with.
+NEIGHBOURS = 16
+#: A record further than this ahead of (behind) the records before it and of most records after it is a
+#: time-stamp outlier [s] (the cross-type jitter of a log's clocks is well under it).
+OUTLIER_TOLERANCE_S = BACK_TOLERANCE_S
 
 
 @dataclass(frozen=True)
@@ -157,6 +166,93 @@ def _future_max(t: np.ndarray, width: int) -> np.ndarray:
     return m[: len(t)]
 
 
+#: Rows of neighbour windows sorted at once by :func:`_neighbour_stats` (bounds its memory: rows x NEIGHBOURS).
+_CHUNK = 1 << 15
+
+
+def _neighbour_stats(x: np.ndarray, k: int):
+    """Per position of ``x`` (finite times in the log's order): the second largest of the ``k`` values before
+    it (-inf with none; the largest with one) and the median of the ``k`` values after it (NaN with none).
+
+    The second largest, not the largest, so that one outlier among the records before does not hide the
+    next one; the median of the following records, so that one outlier among them does not confirm a jump.
+    Memory: ``_CHUNK`` x ``k`` values at a time, whatever the log's length.
+    """
+    n = len(x)
+    pad = np.full(k, np.nan)
+    xp = np.concatenate([pad, x, pad])
+    hi2 = np.full(n, -np.inf)
+    med_next = np.full(n, np.nan)
+    for a in range(0, n, _CHUNK):
+        b = min(n, a + _CHUNK)
+        rows = np.arange(b - a)
+        before = np.sort(np.lib.stride_tricks.sliding_window_view(xp[a:b + k - 1], k), axis=1)  # NaN last
+        cb = k - np.isnan(before).sum(axis=1)
+        hi2[a:b] = np.where(cb >= 2, before[rows, np.maximum(cb - 2, 0)],
+                            np.where(cb == 1, before[:, 0], -np.inf))
+        after = np.sort(np.lib.stride_tricks.sliding_window_view(xp[a + k + 1:b + 2 * k], k), axis=1)
+        ca = k - np.isnan(after).sum(axis=1)
+        lo, hi = np.maximum((ca - 1) // 2, 0), np.maximum(ca // 2, 0)
+        med_next[a:b] = np.where(ca > 0, 0.5 * (after[rows, lo] + after[rows, hi]), np.nan)
+    return hi2, med_next
+
+
+def time_outliers(t, kind, *, tolerance: float = OUTLIER_TOLERANCE_S, neighbours: int = NEIGHBOURS) -> np.ndarray:
+    """The timestamp-outlier rule every reader applies: per record 0 (its time agrees with its neighbours),
+    1 (a lone jump forward) or 2 (a lone jump back); records without a time (NaN) are 0.
+
+    ``t`` [s] and ``kind`` are the records' times and stream keys in the log's order (file or arrival order,
+    all message types together). Two tests, either one makes an outlier:
+
+    - within one kind: a record ahead of the next record of its kind and of the one after that, while the
+      record before it is not (its neighbours agree with each other, it does not): a jump forward of any
+      size, 1;
+    - against the log's sequence: a record more than ``tolerance`` ahead of (behind) the records before it
+      (their second largest time) that the following records do not confirm (it is also more than
+      ``tolerance`` ahead of (behind) the median of the next ``neighbours`` records, or nothing follows): 1
+      (2). A jump the following records confirm is a real clock change (a gap, a reboot) and is kept.
+
+    A lone jump back within ``tolerance`` is left to the per-kind order rule of :func:`resolve_clock`.
+    Arrays of ``len(t)`` x ``neighbours`` values at most are allocated, never anything sized by a time span.
+    """
+    t = np.asarray(t, dtype=float)
+    kind = np.asarray(kind)
+    out = np.zeros(len(t), np.int8)
+    timed = np.flatnonzero(np.isfinite(t))
+    if timed.size < 2:
+        return out
+    x = t[timed]
+    # within one kind (stable: each kind's records stay in the log's order)
+    order = np.argsort(kind[timed], kind="stable")
+    ks, us = kind[timed][order], x[order]
+    m = len(us)
+    nxt1 = np.zeros(m, bool)
+    nxt1[:-1] = ks[1:] == ks[:-1]
+    nxt2 = np.zeros(m, bool)
+    nxt2[:-2] = ks[2:] == ks[:-2]
+    prv = np.zeros(m, bool)
+    prv[1:] = ks[1:] == ks[:-1]
+    u1 = np.concatenate([us[1:], [np.nan]])
+    u2 = np.concatenate([us[2:], [np.nan, np.nan]])
+    u0 = np.concatenate([[np.nan], us[:-1]])
+    with np.errstate(invalid="ignore"):
+        fwd = nxt1 & (us > u1) & (~nxt2 | (us > u2)) & (~prv | (u0 <= u1))
+    lone = np.zeros(len(x), bool)
+    lone[order[fwd]] = True
+    out[timed[lone]] = 1
+    # against the log's sequence, the kind's outliers set aside
+    rest = timed[~lone]
+    xr = t[rest]
+    hi2, med_next = _neighbour_stats(xr, neighbours)
+    unconfirmed_fwd = np.isnan(med_next) | (xr > med_next + tolerance)
+    unconfirmed_back = np.isnan(med_next) | (xr < med_next - tolerance)
+    ahead = (xr > hi2 + tolerance) & unconfirmed_fwd
+    behind = (xr < hi2 - tolerance) & unconfirmed_back
+    out[rest[ahead]] = 1
+    out[rest[behind]] = 2
+    return out
+
+
 @dataclass
 class Clock:
     """Result of :func:`resolve_clock`: per record ``keep``, ``segment`` and ``timeline`` [s]."""
@@ -168,7 +264,7 @@ class Clock:
 
 
 def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = True) -> Clock:
-    """Vehicle clock of records in arrival order: drop late packets, split at reboots, one timeline.
+    """Vehicle clock of records in the log's order: drop outliers and late packets, split at reboots, one timeline.
 
     Parameters
     ----------
@@ -178,11 +274,12 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
     kind : array_like of int
         Stream key per record (message type and instance): time must increase within one kind.
     counters : Counters
-        Dropped records are counted here as ``late_packet``, ``time_backwards``, ``duplicate_time``,
-        ``time_jump`` or ``no_clock``, under ``names[kind]`` when given.
+        Dropped records are counted here as ``time_outlier`` (:func:`time_outliers`), ``late_packet``,
+        ``time_backwards``, ``duplicate_time`` or ``no_clock``, under ``names[kind]`` when given.
     strict : bool
-        Two records of one kind with the same time: the second is a duplicate (MAVLink) or kept (logs
-        written on board, whose millisecond clock may repeat).
+        MAVLink streams: two records of one kind with the same time, the second is a duplicate, and a lone
+        record behind the clock is a late packet. Logs written on board (False): a repeated time is kept
+        (their millisecond clock may repeat) and a lone record behind the clock is a time-stamp outlier.
     """
     t = np.asarray(t, dtype=float)
     kind = np.asarray(kind)
@@ -190,18 +287,24 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
     keep = np.zeros(n, bool)
     seg = np.zeros(n, np.int64)
     local = np.full(n, np.nan)
-    timed = np.flatnonzero(np.isfinite(t))
+    reasons = np.zeros(n, np.int8)  # 0 kept, 1 late, 2 backwards, 3 duplicate, 5 no clock, 6 outlier
+    lone = time_outliers(t, kind)
+    reasons[lone == 1] = 6
+    reasons[lone == 2] = 1 if strict else 6
+    timed = np.flatnonzero(np.isfinite(t) & (lone == 0))
     fut = np.full(n, -np.inf)
     fut[timed] = _future_max(t[timed], LOOKAHEAD)
     last: dict = {}
     seg_max = -math.inf
     segment = -1
     carried = math.nan
-    reasons = np.zeros(n, np.int8)  # 0 kept, 1 late, 2 backwards, 3 duplicate, 4 jump, 5 no clock
     tl = t.tolist()
     kl = kind.tolist()
     fl = fut.tolist()
+    ll = lone.tolist()
     for i in range(n):
+        if ll[i]:
+            continue
         ti = tl[i]
         if ti != ti:  # NaN: no own clock
             if segment < 0:
@@ -221,9 +324,10 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
             segment += 1
             seg_max = ti
             last = {}
-        elif ti > seg_max + FORWARD_JUMP_S:
-            reasons[i] = 4
-            continue
+        elif ti > seg_max + FORWARD_JUMP_S:  # confirmed (not an outlier): a new time base
+            segment += 1
+            seg_max = ti
+            last = {}
         prev = last.get(k)
         if prev is not None and (ti < prev or (strict and ti == prev)):
             reasons[i] = 2 if ti < prev else 3
@@ -235,7 +339,7 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
         keep[i] = True
         seg[i] = segment
         local[i] = ti
-    labels = {1: "late_packet", 2: "time_backwards", 3: "duplicate_time", 4: "time_jump", 5: "no_clock"}
+    labels = {1: "late_packet", 2: "time_backwards", 3: "duplicate_time", 5: "no_clock", 6: "time_outlier"}
     for code, label in labels.items():
         idx = np.flatnonzero(reasons == code)
         if idx.size:
@@ -244,16 +348,16 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
                 counters.drop(label, names[kk] if names is not None else str(kk), c)
     timeline = np.full(n, np.nan)
     spans: list[tuple[float, float]] = []
-    offset = 0.0
-    for s in range(segment + 1):
-        sel = keep & (seg == s)
-        if not sel.any():
-            continue
-        lo, hi = float(np.nanmin(local[sel])), float(np.nanmax(local[sel]))
-        if spans:
-            offset = spans[-1][1] + SEGMENT_GAP_S - lo
-        timeline[sel] = local[sel] + offset
-        spans.append((lo + offset, hi + offset))
+    kept = np.flatnonzero(keep)  # in the log's order, so their segments never decrease
+    if kept.size:
+        ks, lk = seg[kept], local[kept]
+        starts = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+        lo, hi = np.minimum.reduceat(lk, starts), np.maximum.reduceat(lk, starts)
+        offsets = np.zeros(len(starts))
+        for j in range(1, len(starts)):
+            offsets[j] = hi[j - 1] + offsets[j - 1] + SEGMENT_GAP_S - lo[j]
+        timeline[kept] = lk + np.repeat(offsets, np.diff(np.append(starts, len(kept))))
+        spans = [(float(a + o), float(b + o)) for a, b, o in zip(lo, hi, offsets, strict=True)]
     return Clock(keep, seg, timeline, spans)
 
 

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from service.errors import TelemetryError
-from service.telemetry._common import Counters, Stream, TelemetryLog, resolve_clock
+from service.telemetry._common import Counters, Stream, TelemetryLog, resolve_clock, time_outliers
 
 HEADER = b"\xa3\x95"
 FMT_ID = 128
@@ -221,6 +221,11 @@ def _gps_week_clock(tables, nrec, counters: Counters, notes: list[str]):
     tow = cols[key] * 1e-3
     ok = tow > 0
     seq, tow = seq[ok], tow[ok]
+    # a stamp that disagrees with the GPS stamps around it is an outlier, not a new time base (nor a week
+    # roll-over): the shared rule, before the roll-over is unwrapped
+    lone = time_outliers(tow, np.zeros(len(tow), np.int64)) != 0
+    counters.drop("time_outlier", "GPS", int(lone.sum()))
+    seq, tow = seq[~lone], tow[~lone]
     if len(seq) < 2:
         return t
     tow = tow + WEEK_S * np.cumsum(np.concatenate([[0], np.diff(tow) < -WEEK_S / 2]))  # week roll-over

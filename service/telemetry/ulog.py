@@ -10,6 +10,14 @@ static pressure it came from by the ISA (PX4 computes it from the pressure with 
 
 pyulog reads a damaged file up to the damage and says so (``file_corruption``): counted as ``corrupt``.
 Logged dropouts are counted (``dropout``, one per dropout, their total length in the log notes).
+
+Clock: the topics' samples are put back in the order of their messages in the file (as pyulog accepted
+them) and go through the readers' shared clock rule (:func:`service.telemetry._common.resolve_clock`): a
+time stamp that disagrees with its neighbours (the topic's own and the file's other topics') is an outlier,
+dropped and counted (``time_outlier``), not a new time base; a repeated time within a topic is
+``duplicate_time``, one going back ``time_backwards``, a zero time stamp (never set) ``no_clock``. Were the
+file order not available (another pyulog), the samples are merged by time instead, and the rule has only
+each topic's own order to go by (the log notes say so).
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ import math
 import numpy as np
 
 from service.errors import TelemetryError
-from service.telemetry._common import Counters, Stream, TelemetryLog
+from service.telemetry._common import Counters, Stream, TelemetryLog, resolve_clock
 from tablegen.atmosphere import H_MAX, isa
 
 MAGIC = b"ULog\x01\x12\x35"
@@ -35,7 +43,34 @@ def _pyulog():
         from pyulog import ULog
     except ImportError:
         raise TelemetryError("reading a .ulg needs pyulog: pip install 'qsam[replay]'") from None
-    return ULog
+    return _ordered(ULog)
+
+
+def _ordered(ULog):
+    """pyulog's ULog that also records, in file order, the message id of every data message it accepted
+    (``_qsam_order``): the order the clock rule compares neighbours in. Where pyulog's internals differ,
+    the plain ULog (no order; :func:`read_ulog` then merges by time)."""
+    base = getattr(ULog, "_MessageData", None)
+    if base is None or not hasattr(base, "initialize"):
+        return ULog
+
+    class _Data(base):
+        def initialize(self, data, header, subscriptions, ulog_object, *args, **kwargs):
+            bad = super().initialize(data, header, subscriptions, ulog_object, *args, **kwargs)
+            if not bad:
+                msg_id = int.from_bytes(data[:2], "little")
+                if msg_id in subscriptions:
+                    ulog_object._qsam_order.append(msg_id)
+            return bad
+
+    class _OrderedULog(ULog):
+        _MessageData = _Data
+
+        def __init__(self, *args, **kwargs):
+            self._qsam_order = []
+            super().__init__(*args, **kwargs)
+
+    return _OrderedULog
 
 
 def quaternion_to_euler(q0, q1, q2, q3):
@@ -63,17 +98,7 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
     if ulog.dropouts:
         counters.drop("dropout", n=len(ulog.dropouts))
         notes.append(f"{len(ulog.dropouts)} logged dropouts, {sum(d.duration for d in ulog.dropouts)} ms in all")
-    topics = {}
-    for d in ulog.data_list:
-        if d.multi_id != 0 or d.name in topics:
-            continue
-        t = d.data["timestamp"].astype(float) * 1e-6
-        counters.read[d.name] += len(t)
-        ok = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
-        ok &= t > 0
-        ok &= t >= np.maximum.accumulate(t) if len(t) else ok
-        counters.drop("time_backwards", d.name, int((~ok).sum()))
-        topics[d.name] = (t[ok], {k: v[ok] for k, v in d.data.items()})
+    topics = _clocked_topics(ulog, counters, notes)
     if not topics:
         raise TelemetryError(f"{path}: a PX4 ULog without any of the topics {', '.join(TOPICS[:4])}, ...; expected "
                              "a flight log with the vehicle's attitude and sensors")
@@ -134,10 +159,53 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
         s["servo"] = Stream("actuator_outputs", t, {f"ch{i + 1}": c[f"output[{i}]"].astype(float)
                                                     for i in range(16) if f"output[{i}]" in c})
     params = {k: float(v) for k, v in ulog.initial_parameters.items()}
-    spans = [(min(float(st.t[0]) for st in s.values() if len(st)), max(float(st.t[-1]) for st in s.values()
-                                                                        if len(st)))] if s else []
+    spans = topics.pop(None)
     vehicle = "PX4" + (f" ({ulog.msg_info_dict['ver_hw']})" if "ver_hw" in ulog.msg_info_dict else "")
     return TelemetryLog(str(path), "ulog", vehicle, s, params, spans, counters, notes)
+
+
+def _clocked_topics(ulog, counters: Counters, notes: list[str]) -> dict:
+    """``{topic: (timeline, columns)}`` of the first instance of each topic read, on the clock of
+    :func:`resolve_clock` (module docstring), and under the key None the segments."""
+    chosen = {}
+    for d in ulog.data_list:
+        if d.multi_id == 0 and d.name not in chosen:
+            chosen[d.name] = d
+    if not chosen:
+        return {}
+    ids = {d.msg_id: k for k, d in enumerate(chosen.values())}
+    lengths = [len(d.data["timestamp"]) for d in chosen.values()]
+    order = np.asarray([m for m in getattr(ulog, "_qsam_order", ()) if m in ids], np.int64)
+    kind = np.array([ids[m] for m in order.tolist()], np.int64) if order.size else np.zeros(0, np.int64)
+    if len(kind) != sum(lengths) or np.any(np.bincount(kind, minlength=len(lengths)) != lengths):
+        kind = None  # the file order is not known: merged by time below
+    stamps = [d.data["timestamp"].astype(float) * 1e-6 for d in chosen.values()]
+    if kind is None:
+        kind = np.concatenate([np.full(n, k, np.int64) for k, n in enumerate(lengths)])
+        kind = kind[np.argsort(np.concatenate(stamps), kind="stable")]
+        notes.append("the file order of the samples is not known (pyulog's internals differ): merged by time")
+    # the position of each topic's samples in the log's order (a topic's own samples stay in file order)
+    where = [np.flatnonzero(kind == k) for k in range(len(lengths))]
+    t = np.empty(len(kind))
+    for k, pos in enumerate(where):
+        t[pos] = stamps[k]
+    unset = t <= 0  # a time stamp never set: no clock (not the carried time of the others)
+    names = dict(enumerate(chosen))
+    for k, pos in enumerate(where):
+        counters.read[names[k]] += len(pos)
+        counters.drop("no_clock", names[k], int(unset[pos].sum()))
+    timed = np.flatnonzero(~unset)
+    clock = resolve_clock(t[timed], kind[timed], counters, names, strict=True)
+    keep = np.zeros(len(t), bool)
+    keep[timed] = clock.keep
+    timeline = np.full(len(t), np.nan)
+    timeline[timed] = clock.timeline
+    out = {}
+    for k, (name, d) in enumerate(chosen.items()):
+        ok = keep[where[k]]
+        out[name] = (timeline[where[k]][ok], {c: v[ok] for c, v in d.data.items()})
+    out[None] = clock.segments
+    return out
 
 
 def _pressure(topics, counters: Counters) -> Stream | None:

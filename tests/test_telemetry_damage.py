@@ -1,0 +1,330 @@
+"""A damaged log costs no more than the damage; log paths that are not files (issue 17, classes 3 and 6).
+
+Single-byte corruptions of the time-stamp fields of real logs (the recorded logs of others, in a
+``shared/flightlogs`` folder next to the repository; skipped, naming the path, when it is absent) and of the
+simulated cyclic pull-up (``tablegen simulate --out``, fixture ``cyclic_climb_tlog``). The fields are found
+by parsing each format here, independently of the readers: dataflash ``FMT`` records, ULog format and
+subscription messages, tlog records and pymavlink's message layouts. Each damaged log is read (and, for one
+log per format, replayed by the real ``qsam replay``) next to the intact one; away from the damage (more than
+1 s from a damaged record's intact time) every sample must be the intact one, at the intact time, and the
+time stamps that moved are counted as dropped.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+
+from tests.conftest import REPO
+
+LOGS = REPO.parent / "shared" / "flightlogs"
+#: Samples within this of a damaged record's intact time may differ [s] (the issue's acceptance).
+NEAR_S = 1.0
+#: Corruptions per damaged copy (the issue's acceptance), and damaged copies per log.
+N_CORRUPT = 5
+TRIALS = 3
+#: A time stamp moved by more than this must be dropped and counted (a smaller shift may pass as jitter) [s].
+COUNTED_BEYOND_S = 2.0
+#: A MAVLink time_usec from this on reads as a Unix time (service.telemetry.tlog.EPOCH_USEC) [s].
+EPOCH_S = 1e8
+
+
+def _real(name):
+    path = LOGS / name
+    if not path.is_file():
+        pytest.skip(f"recorded flight logs not found: expected {path} (a shared/flightlogs folder next to the "
+                    "repository root)")
+    if name.endswith(".ulg"):
+        pytest.importorskip("pyulog")
+    if name.endswith(".tlog"):
+        pytest.importorskip("pymavlink")
+    return path
+
+
+# ---------------------------------------------------------------------------------------------------------
+# where the time stamps are: (offset, size, record type, intact time [s], kind of field) per record
+
+_DF_SIZES = {"a": 64, "b": 1, "B": 1, "g": 2, "h": 2, "H": 2, "i": 4, "I": 4, "f": 4, "d": 8, "n": 4, "N": 16,
+             "Z": 64, "c": 2, "C": 2, "e": 4, "E": 4, "L": 4, "M": 1, "q": 8, "Q": 8}
+
+
+def _dataflash_bin_fields(data: bytes, types):
+    """The boot-time fields (``TimeUS`` [us], ``TimeMS`` [ms], GPS ``T`` [ms]) of the records of ``types``."""
+    fmts = {128: (89, "BBnNZ", ["Type", "Length", "Name", "Format", "Columns"], "FMT")}
+    out = []
+    pos = 0
+    while pos + 3 <= len(data):
+        if data[pos] != 0xA3 or data[pos + 1] != 0x95 or data[pos + 2] not in fmts:
+            pos += 1
+            continue
+        length, fmt, cols, name = fmts[data[pos + 2]]
+        if data[pos + 2] == 128:
+            text = [data[pos + a:pos + b].split(b"\0")[0].decode() for a, b in ((5, 9), (9, 25), (25, 89))]
+            fmts[data[pos + 3]] = (data[pos + 4], text[1], text[2].split(","), text[0])
+        elif name in types:
+            off = pos + 3
+            time_cols = ("TimeUS", "TimeMS") if "T" not in cols or name != "GPS" else ("T",)
+            for ch, col in zip(fmt, cols, strict=True):
+                if col in time_cols:
+                    scale = 1e-6 if col == "TimeUS" else 1e-3
+                    raw = int.from_bytes(data[off:off + _DF_SIZES[ch]], "little")
+                    out.append((off, _DF_SIZES[ch], name, raw * scale, "int"))
+                off += _DF_SIZES[ch]
+        pos += length
+    return out
+
+
+def _dataflash_text_fields(data: bytes, types):
+    """The clock column's digits of the lines of ``types`` (a log without a boot clock: GPS ``Time``, the GPS
+    time of week [ms]; else ``TimeUS`` / ``TimeMS``)."""
+    cols = {}
+    lines = []
+    pos = 0
+    for line in data.split(b"\n"):
+        lines.append((pos, line))
+        pos += len(line) + 1
+        parts = line.decode("latin-1").split(",")
+        if parts[0] == "FMT" and len(parts) > 5:
+            cols[parts[3].strip()] = [c.strip() for c in parts[5:]]
+    boot = any(c in ("TimeUS", "TimeMS") for cs in cols.values() for c in cs)
+    out = []
+    for start, line in lines:
+        parts = line.split(b",")
+        name = parts[0].decode("latin-1").strip()
+        if name not in types or name not in cols or len(parts) != len(cols[name]) + 1:
+            continue
+        for j, col in enumerate(cols[name]):
+            if (boot and col in ("TimeUS", "TimeMS")) or (not boot and name == "GPS" and col == "Time"):
+                field = parts[j + 1]
+                lead = len(field) - len(field.lstrip())
+                digits = field.strip()
+                off = start + sum(len(p) + 1 for p in parts[:j + 1]) + lead
+                scale = 1e-6 if col == "TimeUS" else 1e-3
+                out.append((off, len(digits), name, int(digits) * scale, "digits" if boot else "gps_tow"))
+    return out
+
+
+def _ulog_fields(data: bytes, topics):
+    """The ``timestamp`` [us] of the data messages of ``topics`` (first instance), from the ULog's format
+    (``F``) and subscription (``A``) messages."""
+    sizes = {"int8_t": 1, "uint8_t": 1, "bool": 1, "char": 1, "int16_t": 2, "uint16_t": 2, "int32_t": 4,
+             "uint32_t": 4, "float": 4, "int64_t": 8, "uint64_t": 8, "double": 8}
+    formats, subs, out = {}, {}, []
+
+    def size_of(name):
+        total = 0
+        for f in formats[name]:
+            typ, _ = f
+            base, _, count = typ.partition("[")
+            n = int(count[:-1]) if count else 1
+            total += n * (sizes[base] if base in sizes else size_of(base))
+        return total
+
+    pos = 16
+    while pos + 3 <= len(data):
+        size, typ = struct.unpack_from("<HB", data, pos)
+        body = data[pos + 3:pos + 3 + size]
+        if typ == ord("F"):
+            name, _, fields = body.decode("latin-1").partition(":")
+            formats[name] = [tuple(f.split(" ")) for f in fields.split(";") if f]
+        elif typ == ord("A"):
+            multi, msg_id = struct.unpack_from("<BH", body)
+            name = body[3:].decode("latin-1")
+            if multi == 0 and name in topics:
+                off = 0
+                for ftyp, fname in formats[name]:
+                    if fname == "timestamp":
+                        break
+                    base, _, count = ftyp.partition("[")
+                    off += (int(count[:-1]) if count else 1) * (sizes[base] if base in sizes else size_of(base))
+                subs[msg_id] = (name, off)
+        elif typ == ord("D"):
+            msg_id = struct.unpack_from("<H", body)[0]
+            if msg_id in subs:
+                name, off = subs[msg_id]
+                at = pos + 3 + 2 + off
+                out.append((at, 8, name, int.from_bytes(data[at:at + 8], "little") * 1e-6, "int"))
+        pos += 3 + size
+    return out
+
+
+def _tlog_fields(data: bytes, types):
+    """Per tlog record of ``types``: its 8-byte receive time (``"receive"``, big-endian [us]) and the
+    message's vehicle time field (``"vehicle"``; the checksum is recomputed after the change)."""
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    times = {"time_boot_ms": 1e-3, "time_usec": 1e-6}
+    out = []
+    pos = 0
+    while pos + 11 <= len(data):
+        magic, plen = data[pos + 8], data[pos + 9]
+        hdr = 6 if magic == 0xFE else 10
+        msg_id = data[pos + 13] if magic == 0xFE else int.from_bytes(data[pos + 15:pos + 18], "little")
+        total = 8 + hdr + plen + 2 + (13 if magic == 0xFD and data[pos + 10] & 1 else 0)
+        cls = mav.mavlink_map.get(msg_id)
+        if cls is not None and cls.msgname in types:
+            out.append((pos, 8, cls.msgname, int.from_bytes(data[pos:pos + 8], "big") * 1e-6, "receive"))
+            off = 0
+            for name, typ in zip(cls.ordered_fieldnames, _wire_types(cls), strict=False):
+                if name in times:
+                    start = pos + 8 + hdr + off
+                    size = struct.calcsize("<" + typ)
+                    if off + size <= plen:  # MAVLink 2 trims trailing zero bytes
+                        raw = int.from_bytes(data[start:start + size], "little")
+                        how = "vehicle_usec" if name == "time_usec" else "vehicle"
+                        out.append((start, size, cls.msgname, raw * times[name], (how, pos, hdr, plen,
+                                                                                   cls.crc_extra)))
+                    break
+                off += struct.calcsize("<" + typ)
+        pos += total
+    return out
+
+
+def _wire_types(cls):
+    """The struct codes of a pymavlink message's fields in wire order (arrays as one code with a count)."""
+    import re
+
+    return [f"{n}{c}" if n else c for n, c in re.findall(r"(\d*)([a-zA-Z])", cls.unpacker.format[1:])]
+
+
+def _fix_tlog_checksum(buf: bytearray, pos: int, hdr: int, plen: int, crc_extra: int) -> None:
+    from pymavlink.generator.mavcrc import x25crc
+
+    crc = x25crc(bytes(buf[pos + 9:pos + 8 + hdr + plen]))
+    crc.accumulate(bytes([crc_extra]))
+    struct.pack_into("<H", buf, pos + 8 + hdr + plen, crc.crc)
+
+
+def _corrupt(data: bytes, fields, rng):
+    """``N_CORRUPT`` single-byte changes, each in the time field of a different record; the damaged bytes and
+    per change ``(record type, intact time [s], damaged time [s], field kind, reach)``: ``reach`` is the span
+    of intact times that rest on the damaged stamp (itself; in a log timed by GPS alone, every record between
+    the GPS stamps on either side, whose times are interpolated from it)."""
+    buf = bytearray(data)
+    picks = rng.choice(len(fields), size=N_CORRUPT, replace=False)
+    damage = []
+    for i in sorted(picks.tolist()):
+        off, size, name, t, how = fields[i]
+        reach = (t, t)
+        if how == "gps_tow":
+            reach = (fields[max(i - 1, 0)][3], fields[min(i + 1, len(fields) - 1)][3])
+        if how in ("digits", "gps_tow"):  # a text log: another digit, so that the line still parses
+            j = off + int(rng.integers(size))
+            buf[j] = ord(str((int(chr(buf[j])) + int(rng.integers(1, 10))) % 10))
+            moved = int(buf[off:off + size].decode()) * (t / int(data[off:off + size].decode()) if t else 0)
+        else:
+            j = off + int(rng.integers(size))
+            buf[j] = (buf[j] + int(rng.integers(1, 256))) % 256
+            order = "big" if how == "receive" else "little"
+            scale = t / int.from_bytes(data[off:off + size], order) if t else 0.0
+            moved = int.from_bytes(buf[off:off + size], order) * scale
+            if isinstance(how, tuple):
+                _fix_tlog_checksum(buf, *how[1:])
+        damage.append((name, t, moved, how if isinstance(how, str) else how[0], reach))
+    return bytes(buf), damage
+
+
+# ---------------------------------------------------------------------------------------------------------
+# comparing a damaged read with the intact one
+
+
+def _away(t, reaches):
+    far = np.ones(len(t), bool)
+    for lo, hi in reaches:
+        far &= (t < lo - NEAR_S) | (t > hi + NEAR_S)
+    return far
+
+
+def _assert_same_away_from_damage(intact, damaged, reaches):
+    assert set(damaged.streams) == set(intact.streams)
+    assert damaged.segments and len(damaged.segments) == len(intact.segments)
+    for name, s in intact.streams.items():
+        d = damaged.streams[name]
+        assert d.source == s.source
+        a, b = _away(s.t, reaches), _away(d.t, reaches)
+        np.testing.assert_array_equal(d.t[b], s.t[a], err_msg=f"{name}: sample times away from the damage")
+        for f, v in s.fields.items():
+            np.testing.assert_array_equal(d[f][b], v[a], err_msg=f"{name}.{f} away from the damage")
+
+
+def _outliers(log):
+    """Records dropped for a time stamp that disagrees with its neighbours (``late_packet``: MAVLink's name)."""
+    r = log.counters.by_reason()
+    return r.get("time_outlier", 0) + r.get("late_packet", 0)
+
+
+FORMATS = {  # log -> (field locator, record types whose time stamps are damaged: None = the streams' sources)
+    "log171.bin": _dataflash_bin_fields,
+    "tradheli_brownout.log": _dataflash_text_fields,
+    "sample.ulg": _ulog_fields,
+    "vtol.tlog": _tlog_fields,
+    "simulated.tlog": _tlog_fields,
+}
+
+
+@pytest.fixture
+def log_file(request, cyclic_climb_tlog):
+    name = request.param
+    return cyclic_climb_tlog if name == "simulated.tlog" else _real(name)
+
+
+def _damaged_copies(path, tmp_path, seed):
+    """The intact log and ``TRIALS`` damaged copies: ``(intact, [(path, damage), ...])``."""
+    from service.telemetry import read_log
+
+    intact = read_log(path)
+    data = path.read_bytes()
+    locate = FORMATS[path.name if path.name in FORMATS else "simulated.tlog"]
+    types = {s.source for s in intact.streams.values()}
+    fields = [f for f in locate(data, types) if f[4] != "receive"]
+    assert len(fields) > 500, "the test's own parser found the time stamps"
+    rng = np.random.default_rng(seed)
+    copies = []
+    for k in range(TRIALS):
+        bad, damage = _corrupt(data, fields, rng)
+        out = tmp_path / f"damaged-{k}{path.suffix}"
+        out.write_bytes(bad)
+        copies.append((out, damage))
+    return intact, copies
+
+
+@pytest.mark.parametrize("log_file", ["vtol.tlog", "simulated.tlog"], indirect=True)
+def test_damaged_tlog_receive_times_change_nothing(log_file, tmp_path):
+    """The tlog's own receive times are not the vehicle's clock (tlog module docstring): 5 corrupted ones
+    leave every sample and count as it was."""
+    from service.telemetry import read_log
+
+    intact = read_log(log_file)
+    data = log_file.read_bytes()
+    fields = [f for f in _tlog_fields(data, {s.source for s in intact.streams.values()}) if f[4] == "receive"]
+    bad, damage = _corrupt(data, fields, np.random.default_rng(3))
+    assert any(abs(m - t) > 60.0 for _, t, m, *_ in damage)
+    (tmp_path / "receive.tlog").write_bytes(bad)
+    log = read_log(tmp_path / "receive.tlog")
+    assert log.counters == intact.counters and log.segments == intact.segments
+    _assert_same_away_from_damage(intact, log, [])
+
+
+@pytest.mark.parametrize("log_file", list(FORMATS), indirect=True)
+def test_single_byte_time_stamp_damage_costs_only_the_samples_near_it(log_file, tmp_path):
+    """The issue's acceptance, per format: 5 single-byte corruptions in time-stamp fields lose at most the
+    samples within 1 s of the damage; the rest are the intact log's, at the intact times."""
+    from service.telemetry import read_log
+
+    intact, copies = _damaged_copies(log_file, tmp_path, seed=17)
+    moved = []
+    for path, damage in copies:
+        log = read_log(path)
+        print(path.name, damage, log.counters.by_reason())
+        assert log.counters.n_read >= intact.counters.n_read - N_CORRUPT  # a failed checksum costs its packet
+        _assert_same_away_from_damage(intact, log, [reach for *_, reach in damage])
+        # the moved time stamps are dropped and counted as outliers, and nothing else is; a time_usec moved to
+        # what reads as a Unix time is no boot time at all and takes the carried clock (service/telemetry/tlog.py)
+        counted = _outliers(log) - _outliers(intact)
+        big = sum(1 for _, t, m, how, _ in damage if abs(m - t) > COUNTED_BEYOND_S
+                  and not (how == "vehicle_usec" and m >= EPOCH_S))
+        assert big <= counted <= N_CORRUPT, (damage, log.counters.by_reason())
+        moved.append(big)
+    assert sum(moved) > 0, "some corruption moved a time stamp by more than 2 s (else the test tests nothing)"
