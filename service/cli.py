@@ -20,6 +20,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from tablegen.errors import UserError
+from tablegen.files import guarded_stdout
 
 
 def _version() -> str:
@@ -104,27 +105,46 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        # a standard output that cannot be written: one line, exit 2 (tablegen.files); the daemon writes its
+        # log to stderr only, so its stdout is not probed
+        with guarded_stdout(probe=args.command != "run"):
+            return int(args.func(args) or 0)
     except UserError as exc:
         print(f"qsam {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # output piped into head & co.
-        sys.stderr.close()
-        return 0
 
 
-def _check_output(name: str, path, suffix: str | None = None) -> None:
+def _check_output(name: str, path, suffix: str | None = None, inputs=()):
+    """An output file checked before any work (tablegen.files.output: writable, none of ``inputs``), with the
+    expected ``suffix``; returns the :class:`tablegen.files.Output` (None for no path)."""
     from tablegen.errors import InputRangeError
+    from tablegen.files import output
 
     if path is None:
-        return
+        return None
     p = Path(path)
-    if p.is_dir():
-        raise InputRangeError(f"{name}: {str(p)!r} is a directory; expected a file name")
-    if not p.parent.exists():
-        raise InputRangeError(f"{name}: directory {str(p.parent)!r} does not exist")
-    if suffix and p.suffix.lower() != suffix:
+    if not p.is_dir() and suffix and p.suffix.lower() != suffix:
         raise InputRangeError(f"{name}: {str(p)!r}; expected a {suffix} file name")
+    return output(name, path, inputs=inputs, example="out" + (suffix or ""))
+
+
+#: The highest ``qsam replay --rate`` [Hz] (the live daemon's ``[mavlink] max_rate_hz`` limit).
+MAX_REPLAY_RATE_HZ = 1000.0
+#: The most predictions of one replay: state samples x observers (about 1.5 kB of memory each, so about 3 GB).
+MAX_REPLAY_PREDICTIONS = 2_000_000
+
+
+def check_replay_size(n_samples: float, n_observers: int, rate_hz: float | None, duration_s: float) -> None:
+    """Refuse a replay whose predictions (``n_samples`` x ``n_observers``) exceed :data:`MAX_REPLAY_PREDICTIONS`,
+    before the arrays are made."""
+    from tablegen.errors import InputRangeError
+
+    n = n_samples * n_observers
+    if not n <= MAX_REPLAY_PREDICTIONS:
+        rate = "the log's rate" if rate_hz is None else f"{rate_hz:g} Hz"
+        raise InputRangeError(f"--rate: {rate} over the log's {duration_s:.1f} s gives {n_samples:.4g} samples x "
+                              f"{n_observers} observers = {n:.4g} predictions; expected at most "
+                              f"{MAX_REPLAY_PREDICTIONS} (a lower --rate, fewer observers or a shorter log)")
 
 
 def _progress(enabled: bool):
@@ -147,33 +167,49 @@ def _progress(enabled: bool):
     return update
 
 
+def _log_span(log) -> float:
+    """The time a state grid over ``log`` can span [s]: its segments, or else its longest stream."""
+    spans = [float(s.t[-1] - s.t[0]) for s in log.streams.values() if len(s)]
+    return max(log.duration, *spans, 0.0)
+
+
 def run_replay(args) -> int:
     from service.config import load_service_config
     from service.pipeline import Pipeline
     from service.state import build_state
     from service.telemetry import read_log
+    from tablegen.errors import InputRangeError
+    from tablegen.files import distinct
     from tablegen.table import open_table
 
-    _check_output("--out", args.out, ".csv")
-    _check_output("--plot", args.plot, ".png")
+    if args.rate is not None and not (math.isfinite(args.rate) and 0 < args.rate <= MAX_REPLAY_RATE_HZ):
+        raise InputRangeError(f"--rate: {args.rate:g} Hz; expected more than 0 and at most {MAX_REPLAY_RATE_HZ:g} Hz")
+    config_path = args.config or _default_config()
+    inputs = [("LOG", args.log), ("--table", args.table), ("--config", config_path)]
+    out = _check_output("--out", args.out, ".csv", inputs)
+    plot = _check_output("--plot", args.plot, ".png", inputs)
+    distinct(out, plot)
     if args.plot:
         from tablegen.plotting import pyplot
 
         pyplot()  # refuse a missing matplotlib before any work
-    config = load_service_config(args.config or _default_config())
+    config = load_service_config(config_path)
     t0 = time.perf_counter()
     with open_table(args.table) as table:
         pipe = Pipeline(table, config)
         log = read_log(args.log, system_id=args.system_id)
+        k = len(pipe.names)
+        if args.rate is not None:  # before the state's arrays: 1e6 Hz asked for 9 GB
+            span = _log_span(log)
+            check_replay_size(math.floor(span * args.rate) + max(1, len(log.segments)), k, args.rate, span)
         state = build_state(log, rate_hz=args.rate, aircraft=pipe.aircraft, align=args.align)
         if len(state) == 0:
-            from tablegen.errors import InputRangeError
-
             raise InputRangeError(f"{args.log}: no attitude samples to predict from; expected a flight log with "
                                   "attitude and accelerometer records")  # fmt: skip
+        check_replay_size(len(state), k, args.rate, log.duration)
         pred = pipe.run(state, progress=_progress(not args.quiet and not args.realtime))
     wall = time.perf_counter() - t0
-    rows = write_predictions(args.out, state, pred, realtime=args.realtime)
+    rows = write_predictions(out, state, pred, realtime=args.realtime)
     c = log.counters
     n_ok = int(sum(1 for i in range(len(pred)) if math.isfinite(pred.levels["oaspl_db"][i, 0])))
     print(f"{args.log}: {log.format}, {log.vehicle}; messages read {c.n_read}, dropped {c.n_dropped} "
@@ -185,8 +221,9 @@ def run_replay(args) -> int:
           f"({log.duration / max(wall, 1e-9):.0f}x real time)")  # fmt: skip
     for ev in pred.events:
         print(f"  t = {ev.time:8.2f} s  {ev.kind:7s} {ev.message}")
-    if args.plot:
-        plot_replay(pred, args.plot, title=f"{Path(args.log).name} through {Path(args.table).name}")
+    if plot is not None:
+        with plot.writing() as path:
+            plot_replay(pred, path, title=f"{Path(args.log).name} through {Path(args.table).name}")
         print(f"plot written to {args.plot}")
     return 0
 
@@ -206,15 +243,20 @@ def run_demo(args) -> int:
 
     from tablegen.aircraft import CONFIG_DIR
     from tablegen.errors import InputRangeError
+    from tablegen.files import distinct, output, output_dir
 
-    out = Path(args.out_dir)
-    if not out.parent.is_dir():
-        raise InputRangeError(f"--out-dir: the parent folder of {str(out)!r} does not exist")
-    out.mkdir(exist_ok=True)
     man = Path(CONFIG_DIR) / "maneuvers" / f"{args.maneuver}.toml"
     if not man.is_file():
         names = ", ".join(sorted(p.stem for p in (Path(CONFIG_DIR) / "maneuvers").glob("*.toml")))
         raise InputRangeError(f"--maneuver: {args.maneuver!r} is not a shipped manoeuvre; expected one of {names}")
+    inputs = [("--table", args.table)]
+    out = output_dir("--out-dir", args.out_dir, inputs=inputs)
+    # every file the demo writes, checked before the build: none may be the --table it reads
+    planned = [output("--out-dir", out / name, inputs=inputs) for name in (
+        f"{args.maneuver}.tlog", f"{args.maneuver}-replay.csv", f"{args.maneuver}-replay.png")]
+    if args.table is None:
+        planned.append(output("--out-dir", out / "quick.h5"))
+    distinct(*planned)
 
     def tablegen(*cmd):
         p = subprocess.run([sys.executable, "-m", "tablegen.cli", *cmd])
@@ -239,13 +281,17 @@ def run_demo(args) -> int:
 
 
 def write_predictions(path, state, pred, realtime: bool = False) -> int:
-    """The predictions CSV (one row per sample; columns of service/outputs/csv_sink.py, docs/service.md)."""
+    """The predictions CSV (one row per sample; columns of service/outputs/csv_sink.py, docs/service.md).
+
+    ``path``: a :class:`tablegen.files.Output` (written whole or not at all) or a plain path."""
     from service.outputs.csv_sink import header, row
     from service.qsam import describe_reasons
+    from tablegen.files import Output, output
 
+    target = path if isinstance(path, Output) else output("--out", path)
     start = time.perf_counter()
     k = len(pred.observers)
-    with open(path, "w", newline="") as fh:
+    with target.open("w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(header(pred.observers))
         for i in range(len(pred)):

@@ -2,7 +2,8 @@
 
 Errors that a user can fix (bad configuration, out-of-range arguments, a trim that does not converge)
 are raised as :class:`tablegen.errors.UserError` subclasses; they are printed as one clear line on
-stderr and give exit code 2, never a traceback.
+stderr and give exit code 2, never a traceback. So are outputs that cannot be written, standard output
+included (:mod:`tablegen.files`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 from tablegen import __version__
 from tablegen.commands import COMMANDS
 from tablegen.errors import UserError
+from tablegen.files import guarded_stdout
 
 #: Sub-commands on a built table (``tablegen info``, ``tablegen plot``), registered after ``COMMANDS``.
 TABLE_COMMANDS = ("info", "plot")
@@ -66,13 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with guarded_stdout():  # a standard output that cannot be written: one line, exit 2 (tablegen.files)
+            return int(args.func(args) or 0)
     except UserError as exc:
         print(f"tablegen {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # output piped into head & co.
-        sys.stderr.close()
-        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

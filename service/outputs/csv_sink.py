@@ -8,13 +8,15 @@ elevation_deg, distance_m, t_heard_s``, then ``advisory``. Empty cells are not-a
 :class:`CsvSink` records the live predictions at most at ``[output] rate_hz`` rows per second (stale samples as
 rows with ``stale = 1``, their Q-SAM state where computable and no levels, as the replay writes them; the live
 sink leaves their observer geometry empty too). A file that exists with the same header is
-appended to (a restarted daemon loses nothing); one with another header is refused at start-up.
+appended to (a restarted daemon loses nothing); one with another header is refused at start-up, as is a file
+that cannot be written (:class:`CsvSink`).
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import os
 import re
 from pathlib import Path
 
@@ -62,34 +64,53 @@ def row(*, t, airspeed, flight_path, pitch, q, mu, alpha_tpp, ct, theta0, B1, a1
 
 
 class CsvSink:
-    """The live ``csv`` sink (module docstring); ``write`` is called from the work thread only."""
+    """The live ``csv`` sink (module docstring); ``write`` is called from the work thread only.
+
+    Start-up (the constructor) refuses, with one line (:class:`tablegen.files.OutputError`, which the daemon
+    prints and exits with code 2 on): a directory, a missing directory, a directory or file that cannot be
+    written (``/proc``, ``/sys``, read-only), a device that refuses the header (``/dev/full``), and an existing
+    file with other columns (so never a table, a configuration or a log). A write that fails later (a disk
+    filling up in flight) never stops the daemon: it logs one ``csv_failed`` error naming the file and the
+    reason, the sink stops recording, and ``dropped`` counts the rows it could not record."""
 
     def __init__(self, path, observers, rate_hz: float):
-        from tablegen.errors import InputRangeError
+        from tablegen.files import OutputError
 
         self.path = Path(path)
         self.observers = tuple(observers)
         self.min_dt = 1.0 / rate_hz
         self.rows = 0
+        self.dropped = 0
+        self.failed: str | None = None  # why recording stopped
         self._last_t = -math.inf
         head = header(self.observers)
         if self.path.is_dir() or not self.path.parent.is_dir():
-            raise InputRangeError(f"output.csv: {str(self.path)!r} is not a file in an existing directory")
+            raise OutputError(f"output.csv: {str(self.path)!r} is not a file in an existing directory")
         existing = None
-        if self.path.exists() and self.path.stat().st_size > 0:
-            with open(self.path, newline="") as fh:
-                existing = next(csv.reader(fh), None)
+        if self.path.is_file() and self.path.stat().st_size > 0:
+            try:
+                with open(self.path, newline="") as fh:
+                    existing = next(csv.reader(fh), None)
+            except (OSError, UnicodeDecodeError, csv.Error):
+                existing = ()
             if existing != head:
-                raise InputRangeError(f"output.csv: {str(self.path)!r} exists with other columns (another "
-                                      "observer list?); expected a new file or one this configuration wrote")
+                raise OutputError(f"output.csv: {str(self.path)!r} exists with other columns (another "
+                                  "observer list, or not a predictions CSV); expected a new file or one this "
+                                  "configuration wrote")
+        # appended to in place (a restarted daemon continues the file), so no temporary file: the open and the
+        # header's flush are the start-up checks (/proc: ENOENT, /sys: EACCES or EROFS, /dev/full: ENOSPC)
         try:
             self._fh = open(self.path, "a", newline="")
         except OSError as exc:
-            raise InputRangeError(f"output.csv: cannot write {str(self.path)!r}: {exc.strerror}") from None
+            raise OutputError(f"output.csv: cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
         self._csv = csv.writer(self._fh)
         if existing is None:
-            self._csv.writerow(head)
-            self._fh.flush()
+            try:
+                self._csv.writerow(head)
+                self._fh.flush()
+            except OSError as exc:
+                self._fh = _closed(self._fh)
+                raise OutputError(f"output.csv: cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
 
     def due(self, t: float) -> bool:
         """Whether a row at vehicle time ``t`` would be recorded (none within ``1 / rate_hz`` before; a time
@@ -101,14 +122,50 @@ class CsvSink:
         if not self.due(t):
             return False
         self._last_t = t
-        self._csv.writerow(values)
+        if self.failed is not None:
+            self.dropped += 1
+            return False
+        try:
+            self._csv.writerow(values)
+        except OSError as exc:
+            self._fail(exc)
+            self.dropped += 1
+            return False
         self.rows += 1
         return True
 
     def flush(self) -> None:
-        self._fh.flush()
+        if self.failed is not None:
+            return
+        try:
+            self._fh.flush()
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        from service.health import log
+
+        self.failed = exc.strerror or str(exc)
+        log("csv_failed", "error", path=str(self.path), reason=self.failed, rows=self.rows,
+            message=f"output.csv: cannot write {str(self.path)!r}: {self.failed}; recording stopped")
+        self._fh = _closed(self._fh)
 
     def close(self) -> None:
         if not self._fh.closed:
-            self._fh.flush()
-            self._fh.close()
+            try:
+                self._fh.flush()
+            except OSError as exc:
+                self._fail(exc)
+            self._fh = _closed(self._fh)
+
+
+def _closed(fh):
+    """Close ``fh`` whatever its buffer holds (a failed flush would fail again on close); returns it."""
+    try:
+        fh.close()
+    except OSError:
+        try:
+            os.close(fh.fileno())
+        except (OSError, ValueError):
+            pass
+    return fh

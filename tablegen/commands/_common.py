@@ -58,36 +58,44 @@ def condition_from_args(args):
     return aircraft, cond, None, atm
 
 
-def check_output_dir(name: str, path, suffix: str = ".csv") -> None:
-    """Refuse an output file (``--out``, ``--csv``, ``--plot``) before any work is done: its directory must
-    exist and the path itself must not be a directory."""
-    from pathlib import Path
+def check_output_dir(name: str, path, suffix: str = ".csv", inputs=()):
+    """Refuse an output file (``--out``, ``--csv``, ``--plot``) before any work is done and return it as a
+    :class:`tablegen.files.Output` (None for no path): not a directory, in an existing directory that takes a
+    new file, and none of the command's ``inputs`` ((option, path) pairs); see :mod:`tablegen.files`."""
+    from tablegen.files import output
 
-    if path is None:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise InputRangeError(f"{name}: {str(path)!r} is a directory; expected a file name in it, e.g. "
-                              f"{str(p / ('out' + suffix))!r}")
-    if not p.parent.exists():
-        raise InputRangeError(f"{name}: directory {str(p.parent)!r} does not exist")
+    return output(name, path, inputs=inputs, example="out" + suffix)
 
 
-def check_plot_target(path, name: str = "--plot") -> None:
+def check_plot_target(path, name: str = "--plot", inputs=()):
     """Refuse ``--plot FILE.png`` before any work: a file name ending in ``.png`` (matplotlib would
-    otherwise add ``.png`` to a bare name and the command report a file that does not exist), in an
-    existing directory, and matplotlib installed."""
+    otherwise add ``.png`` to a bare name and the command report a file that does not exist), a writable
+    output (:func:`check_output_dir`), and matplotlib installed. Returns the :class:`tablegen.files.Output`."""
     from pathlib import Path
 
     if path is None:
-        return
-    check_output_dir(name, path, ".png")
+        return None
+    if Path(path).is_dir():
+        return check_output_dir(name, path, ".png", inputs)
     if Path(path).suffix.lower() != ".png":
         raise InputRangeError(f"{name}: {str(path)!r} does not end in .png; expected a PNG file name such as "
                               f"{str(Path(path).with_suffix('.png'))!r}")
+    out = check_output_dir(name, path, ".png", inputs)
     from tablegen.plotting import pyplot
 
     pyplot()
+    return out
+
+
+def inputs_of(args, *options: str) -> list:
+    """``(option, path)`` of the files a command reads, from its parsed ``args`` (``--aircraft`` ->
+    ``args.aircraft``); the outputs are checked against them."""
+    pairs = []
+    for opt in options:
+        value = getattr(args, opt.lstrip("-").replace("-", "_"), None)
+        if value is not None:
+            pairs.append((opt, value))
+    return pairs
 
 
 def check_size(name: str, value, count: float, limit: int, what: str) -> None:
@@ -101,19 +109,33 @@ def check_size(name: str, value, count: float, limit: int, what: str) -> None:
         raise InputRangeError(f"{name}: {value:g} gives {count:.6g} {what}; expected at most {limit}")
 
 
-def parse_values(text: str, name: str) -> np.ndarray:
-    """``"75"``, ``"40,60,80"`` or a range ``"40:110:10"`` (start:stop:step, stop included)."""
+#: The most values one list or range option gives (``parse_values``), checked before an array is made.
+MAX_VALUES = 10_000
+
+
+def parse_values(text: str, name: str, max_count: int = MAX_VALUES) -> np.ndarray:
+    """``"75"``, ``"40,60,80"`` or a range ``"40:110:10"`` (start:stop:step, stop included); at most
+    ``max_count`` values, refused before any array is made (``0:1e12:1e-9`` would ask for terabytes)."""
+    bad = InputRangeError(f"{name}: {text!r} is not a number, a list 'a,b,c' or a range 'start:stop:step' with "
+                          "step > 0")
     try:
         if ":" in text:
             parts = [float(v) for v in text.split(":")]
-            if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
-                raise ValueError
-            n = math.floor((parts[1] - parts[0]) / parts[2] + 1e-9) + 1
-            return parts[0] + parts[2] * np.arange(n)
-        values = np.array([float(v) for v in text.split(",") if v.strip()])
-        if values.size == 0:
-            raise ValueError
-        return values
+        else:
+            values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise InputRangeError(f"{name}: {text!r} is not a number, a list 'a,b,c' or a range 'start:stop:step' "
-                              "with step > 0") from None
+        raise bad from None
+    if ":" in text:
+        if len(parts) != 3 or not all(math.isfinite(v) for v in parts) or parts[2] <= 0 or parts[1] < parts[0]:
+            raise bad
+        count = (parts[1] - parts[0]) / parts[2] + 1.0
+    else:
+        if not values or not all(math.isfinite(v) for v in values):
+            raise bad
+        count = len(values)
+    if not (math.isfinite(count) and count <= max_count):
+        raise InputRangeError(f"{name}: {text!r} gives {count:.6g} values; expected at most {max_count} (a coarser "
+                              "step or a shorter range)")
+    if ":" in text:
+        return parts[0] + parts[2] * np.arange(math.floor(count - 1.0 + 1e-9) + 1)
+    return np.array(values)

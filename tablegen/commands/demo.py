@@ -12,8 +12,9 @@ import json
 import math
 from pathlib import Path
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density
+from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, inputs_of
 from tablegen.errors import InputRangeError
+from tablegen.files import OutputError, output, output_dir
 
 
 def register(sub) -> None:
@@ -31,10 +32,10 @@ def run(args) -> int:
     from tablegen.maneuver import load_maneuver
     from tablegen.trim import trim
 
-    out = Path(args.out_dir)
-    if not out.parent.is_dir():
-        raise InputRangeError(f"--out-dir: the parent folder of {str(out)!r} does not exist")
-    out.mkdir(exist_ok=True)
+    inputs = inputs_of(args, "--aircraft")
+    out = output_dir("--out-dir", args.out_dir, inputs=inputs)
+    files = {name: output("--out-dir", out / name, inputs=inputs)
+             for name in ("trim_sweep.json", *(f"pullup_{m}.csv" for m in FLAPPING_MODELS), "pullup.png")}
     aircraft, rho, atm = aircraft_and_density(args)
     print(f"[1/3] trim sweep of the {aircraft.name} (level flight and 6 deg descent/climb)")
     rows = []
@@ -43,7 +44,7 @@ def run(args) -> int:
         for v in range(40, 111, 10):
             prev = trim(aircraft, v * KT, math.radians(g), rho, guess=prev)
             rows.append(prev.to_json())
-    (out / "trim_sweep.json").write_text(json.dumps(rows, indent=1))
+    files["trim_sweep.json"].write_text(json.dumps(rows, indent=1))
     print("   V [kt]  gamma [deg]   mu     alpha_TPP [deg]  collective [deg]  pitch [deg]")
     for r in rows:
         print(f"   {r['airspeed_kt']:6.0f}  {r['flight_path_deg']:+10.1f}  {r['mu']:6.3f}  {r['alpha_tpp_deg']:+14.2f}"
@@ -52,14 +53,18 @@ def run(args) -> int:
     print(f"[2/3] {man.name}: {man.description}")
     for model in FLAPPING_MODELS:
         _, _, sim = fly_maneuver(aircraft, man, rho, flapping=model)
-        write_csv(sim, out / f"pullup_{model}.csv")
+        with files[f"pullup_{model}.csv"].writing() as path:
+            write_csv(sim, path)
         q = sim.column("q")
         print(f"   {model:13s}: peak pitch rate {math.degrees(q.max()):5.2f} deg/s, alpha_TPP up to "
               f"{math.degrees(sim.alpha_tpp.max()):5.2f} deg -> {out / f'pullup_{model}.csv'}")
         if model == "second-order":
             try:
-                plot_simulation(sim, man.name, out / "pullup.png")
+                with files["pullup.png"].writing() as path:
+                    plot_simulation(sim, man.name, path)
                 print(f"   plot -> {out / 'pullup.png'}")
+            except OutputError:  # a failed write ends the demo
+                raise
             except InputRangeError as exc:  # matplotlib missing: the demo still runs
                 print(f"   (no plot: {exc})")
     _noise_step(args, out, aircraft, rho, float(atm.speed_of_sound))

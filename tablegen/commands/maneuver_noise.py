@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tablegen.commands._common import add_aircraft_args, check_output_dir, check_plot_target
+from tablegen.commands._common import add_aircraft_args, check_output_dir, check_plot_target, inputs_of
 from tablegen.errors import InputRangeError
+from tablegen.files import distinct
 from tablegen.plotting import pyplot
 
 METRIC_COLUMNS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
@@ -69,6 +70,16 @@ def _sources(text):
     return names
 
 
+def max_worker_processes() -> int:
+    """The most ``--workers``: the CPUs this process may run on (more only cost memory: one interpreter each)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
 def metrics_path(out) -> Path:
     out = Path(out)
     return out.with_name(out.stem + "-metrics.csv")
@@ -91,12 +102,16 @@ def run(args) -> int:
     man = load_maneuver(args.maneuver)
     mics = load_microphones(args.microphones)
     out = Path(args.out)
-    check_output_dir("--out", out, ".csv")
-    check_plot_target(args.plot)
+    inputs = inputs_of(args, "--aircraft", "--maneuver", "--microphones")
+    pressure_out = check_output_dir("--out", out, ".csv", inputs)
+    metrics_out = check_output_dir("--out (its levels file)", metrics_path(out), ".csv", inputs)
+    plot = check_plot_target(args.plot, inputs=inputs)
+    distinct(pressure_out, metrics_out, plot)
     sources = _sources(args.sources)
     workers = default_workers() if args.workers is None else int(args.workers)
-    if workers < 1:
-        raise InputRangeError(f"--workers: {args.workers}; expected >= 1")
+    max_workers = max_worker_processes()
+    if not 1 <= workers <= max_workers:
+        raise InputRangeError(f"--workers: {args.workers}; expected 1 to {max_workers} (the number of CPUs)")
     n_t = int(args.samples_per_rev)
     if n_t < 256 or n_t > 8192 or n_t % 8:
         raise InputRangeError(f"--samples-per-rev: {n_t}; expected a multiple of 8 in 256..8192 (the BVISPL band "
@@ -110,8 +125,10 @@ def run(args) -> int:
     t_sim = time.perf_counter() - w0
     traj = trajectory_from_simulation(aircraft, sim, rho)
     res = maneuver_noise(traj, mics, settings)
-    write_pressure_csv(res, out)
-    write_metrics_csv(res, metrics_path(out))
+    with pressure_out.writing() as path:
+        write_pressure_csv(res, path)
+    with metrics_out.writing() as path:
+        write_metrics_csv(res, path)
     wall = time.perf_counter() - w0
     cpu = time.process_time() - c0 + res.cpu_s.get("worker_processes", 0.0)
     revs = sim.t[-1] / traj.period
@@ -127,8 +144,9 @@ def run(args) -> int:
               f"{rm.t_heard_s[0]:.2f}..{rm.t_heard_s[-1]:.2f} s; "
               f"OASPL {np.min(lv['oaspl_db']):.1f}..{np.max(lv['oaspl_db']):.1f} dB, BVISPL "
               f"{np.min(lv['bvispl_db']):.1f}..{np.max(lv['bvispl_db']):.1f} dB")
-    if args.plot:
-        plot_maneuver_noise(res, man.name, args.plot)
+    if plot is not None:
+        with plot.writing() as path:
+            plot_maneuver_noise(res, man.name, path)
         print(f"  plot -> {args.plot}")
     return 0
 

@@ -15,10 +15,21 @@ import math
 
 import numpy as np
 
-from tablegen.commands._common import add_aircraft_args, add_condition_args, check_plot_target, condition_from_args
+from tablegen.commands._common import (
+    add_aircraft_args,
+    add_condition_args,
+    check_plot_target,
+    condition_from_args,
+    inputs_of,
+)
 from tablegen.errors import InputRangeError
 
 METRICS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+#: The most --observer options (each one is radiated in full), and with --plot (one panel each).
+MAX_OBSERVERS = 200
+MAX_PLOT_OBSERVERS = 24
+#: The farthest --observer distance [m] (the service's direction observers' limit, service/config.py).
+MAX_OBSERVER_DISTANCE_M = 1e5
 
 
 def register(sub) -> None:
@@ -77,6 +88,8 @@ def parse_observer(text: str, rotor_radius: float):
     if not -90.0 <= el <= 90.0:
         raise InputRangeError(f"--observer: elevation {el:g} deg; expected -90..90 deg")
     radius = vals[2] if len(vals) == 3 else 20.0 * rotor_radius
+    if radius > MAX_OBSERVER_DISTANCE_M:
+        raise InputRangeError(f"--observer: radius {radius:g} m; expected at most {MAX_OBSERVER_DISTANCE_M:g} m")
     if radius <= rotor_radius:
         raise InputRangeError(
             f"--observer: radius {radius:g} m is inside the rotor disc radius {rotor_radius:g} m; expected "
@@ -108,7 +121,11 @@ def settings_from_args(args, wanted):
 def run(args) -> int:
     from tablegen.point import Directions, point_noise
 
-    check_plot_target(args.plot)
+    limit = MAX_PLOT_OBSERVERS if args.plot else MAX_OBSERVERS
+    if len(args.observer) > limit:
+        raise InputRangeError(f"--observer: {len(args.observer)} observers; expected at most {limit}"
+                              + (" with --plot (one panel each)" if args.plot else ""))
+    plot = check_plot_target(args.plot, inputs=inputs_of(args, "--aircraft"))
     wanted = parse_sources(args.sources)
     aircraft, cond, trim_result, atm = condition_from_args(args)
     settings = settings_from_args(args, wanted)
@@ -146,9 +163,10 @@ def run(args) -> int:
     if trim_result is not None:
         out["condition"]["trimmed"] = {"airspeed_kt": round(args.airspeed_kt, 3),
                                        "flight_path_deg": round(args.flight_path_deg, 3)}  # fmt: skip
-    if args.plot:
-        plot_pressure(res.noise, args.plot, title=f"{aircraft.name}: mu = {float(cond.mu):.3f}, "
-                      f"alpha_TPP = {math.degrees(float(cond.alpha_tpp)):.1f} deg, {args.inflow} inflow")  # fmt: skip
+    if plot is not None:
+        with plot.writing() as path:
+            plot_pressure(res.noise, path, title=f"{aircraft.name}: mu = {float(cond.mu):.3f}, alpha_TPP = "
+                          f"{math.degrees(float(cond.alpha_tpp)):.1f} deg, {args.inflow} inflow")  # fmt: skip
         out["plot"] = args.plot
     if args.json:
         print(json.dumps(out, indent=2))
@@ -197,7 +215,5 @@ def plot_pressure(result, path: str, title: str = "") -> None:
     fig.tight_layout()
     try:
         fig.savefig(path, dpi=110)
-    except OSError as exc:
-        raise InputRangeError(f"--plot: cannot write {path!r}: {exc.strerror}") from None
     finally:
         plt.close(fig)

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from tablegen.commands._common import check_plot_target, parse_values
+from tablegen.commands._common import check_plot_target, check_size, parse_values
 from tablegen.errors import InputRangeError, TableError, TrimError
 from tablegen.table import METRIC_ALIASES, open_table
 from tablegen.units import KT
@@ -215,8 +215,13 @@ def plot_sweep(t, res, airspeed_kt, azimuth, elevation, metric, source, path) ->
     plt.close(fig)
 
 
+#: The most descent angles of --sweep (trims) and directly computed points (each a full table point).
+MAX_DESCENTS = 200
+MAX_DIRECT_POINTS = 50
+
+
 def run(args) -> int:
-    check_plot_target(args.out, "-o/--out")
+    target = check_plot_target(args.out, "-o/--out", inputs=[("FILE", args.file)])
     state = (args.mu, args.alpha_tpp_deg, args.ct)
     if args.sweep is None and any(v is None for v in state):
         raise InputRangeError("plot: give --mu M --alpha-tpp-deg A --ct C (the sphere at one state) or --sweep "
@@ -230,7 +235,8 @@ def run(args) -> int:
                                   f"{', '.join(t.sources)}")
         if args.sweep is None:
             metric = t.metric_name(args.metric or "oaspl")
-            s = plot_sphere(t, args.mu, math.radians(args.alpha_tpp_deg), args.ct, metric, source, args.out)
+            with target.writing() as path:
+                s = plot_sphere(t, args.mu, math.radians(args.alpha_tpp_deg), args.ct, metric, source, path)
             flag = " (outside the grid: clamped)" if s["outside_envelope"] else ""
             print(f"{source} {metric}: {s['min_db']:.1f} to {s['max_db']:.1f} dB on the sphere{flag}")
         else:
@@ -239,22 +245,26 @@ def run(args) -> int:
                                     ("--airspeed-kt", args.airspeed_kt, 2.0, 250.0)):  # fmt: skip
                 if not (math.isfinite(v) and lo <= v <= hi):
                     raise InputRangeError(f"{name}: {v:g}; expected {lo:g} to {hi:g}")
-            descents = parse_values(args.descent_deg, "--descent-deg")
-            if descents.size > 200 or np.any(np.abs(descents) > 30.0):
-                raise InputRangeError(f"--descent-deg: {args.descent_deg!r}; expected at most 200 angles within "
-                                      "+-30 deg")
+            descents = parse_values(args.descent_deg, "--descent-deg", MAX_DESCENTS)
+            if np.any(np.abs(descents) > 30.0):
+                raise InputRangeError(f"--descent-deg: {args.descent_deg!r}; expected at most {MAX_DESCENTS} angles "
+                                      "within +-30 deg")
             direct = ()
             if not args.no_direct:
                 step = args.direct_step_deg
                 if not (math.isfinite(step) and step > 0):
                     raise InputRangeError(f"--direct-step-deg: {step:g}; expected > 0 deg")
                 lo, hi = float(descents.min()), float(descents.max())
-                direct = np.radians(lo + step * np.arange(math.floor((hi - lo) / step + 1e-9) + 1))
+                n_direct = math.floor((hi - lo) / step + 1e-9) + 1
+                check_size("--direct-step-deg", step, n_direct, MAX_DIRECT_POINTS,
+                           f"directly computed points from {lo:g} to {hi:g} deg")
+                direct = np.radians(lo + step * np.arange(n_direct))
             az, el = math.radians(args.azimuth), math.radians(args.elevation)
             res = descent_sweep(t, args.airspeed_kt * KT, np.radians(descents), az, el, metric, source, direct)
             if res["descent"].size == 0:
                 raise InputRangeError(f"plot: no descent in {args.descent_deg!r} trims at {args.airspeed_kt:g} kt")
-            plot_sweep(t, res, args.airspeed_kt, az, el, metric, source, args.out)
+            with target.writing() as path:
+                plot_sweep(t, res, args.airspeed_kt, az, el, metric, source, path)
             print(f"{t.attrs['aircraft_name']}, {args.airspeed_kt:g} kt, azimuth {args.azimuth:g} deg, elevation "
                   f"{args.elevation:g} deg: {source} {metric} [dB]")
             print("descent [deg]      mu  alpha_TPP [deg]       C_T    table  direct")

@@ -14,8 +14,15 @@ from tablegen.commands._common import (
     aircraft_and_density,
     check_output_dir,
     check_plot_target,
+    check_size,
+    inputs_of,
 )
+from tablegen.errors import InputRangeError
+from tablegen.files import distinct
 from tablegen.plotting import pyplot
+
+#: The most RK4 steps one simulation takes (duration / --dt): the longest manoeuvre (600 s) at the default step.
+MAX_STEPS = 120_000
 
 CSV_COLUMNS = [
     "t_s", "u_mps", "w_mps", "q_degps", "theta_b_deg", "x_m", "h_m", "a1_deg", "b1_deg", "a1dot_degps",
@@ -54,10 +61,13 @@ def run(args) -> int:
 
     aircraft, _, _ = aircraft_and_density(args)
     man = load_maneuver(args.maneuver)
+    check_steps(args.dt, man.duration)
     out = Path(args.out)
     tlog = out.suffix.lower() == ".tlog"
-    check_output_dir("--out", out, ".tlog" if tlog else ".csv")
-    check_plot_target(args.plot)
+    inputs = inputs_of(args, "--aircraft", "--maneuver")
+    target = check_output_dir("--out", out, ".tlog" if tlog else ".csv", inputs)
+    plot = check_plot_target(args.plot, inputs=inputs)
+    distinct(target, plot)
     if tlog:
         from tablegen.telemetry_out import mavlink_dialect
 
@@ -67,10 +77,12 @@ def run(args) -> int:
     if tlog:
         from tablegen.telemetry_out import write_simulation_tlog
 
-        counts = write_simulation_tlog(out, aircraft, rho, sim, ground_altitude_m=args.altitude_m,
-                                       isa_dt=args.isa_dt)
+        with target.writing() as path:
+            counts = write_simulation_tlog(path, aircraft, rho, sim, ground_altitude_m=args.altitude_m,
+                                           isa_dt=args.isa_dt)
     else:
-        write_csv(sim, out)
+        with target.writing() as path:
+            write_csv(sim, path)
     q = np.degrees(sim.column("q"))
     print(f"{man.name}: {len(sim.t)} samples over {man.duration:g} s ({args.flapping} flapping) -> {out}")
     print(f"  trim: {tr.airspeed / KT:.1f} kt, alpha_TPP {math.degrees(tr.alpha_tpp):.2f} deg, "
@@ -79,10 +91,21 @@ def run(args) -> int:
     if tlog:
         print(f"  tlog: {sum(counts.values())} MAVLink 2 messages (" +
               ", ".join(f"{k} {v}" for k, v in counts.items()) + ")")
-    if args.plot:
-        plot_simulation(sim, man.name, args.plot)
+    if plot is not None:
+        with plot.writing() as path:
+            plot_simulation(sim, man.name, path)
         print(f"  plot -> {args.plot}")
     return 0
+
+
+def check_steps(dt, duration) -> None:
+    """Refuse ``--dt`` before the simulation: finite, > 0, and at most :data:`MAX_STEPS` steps over the
+    manoeuvre's ``duration`` [s] (``--dt 1e-7`` over 600 s would run for days)."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputRangeError(f"--dt: {dt:g} s; expected a step > 0 s")
+    check_size("--dt", dt, duration / dt, MAX_STEPS,
+               f"integration steps over the manoeuvre's {duration:g} s (the longest manoeuvre, 600 s, at the "
+               "default 0.005 s)")
 
 
 def write_csv(sim, path) -> None:

@@ -5,7 +5,18 @@ from __future__ import annotations
 import json
 import math
 
-from tablegen.commands._common import KT, add_aircraft_args, aircraft_and_density, check_plot_target, parse_values
+from tablegen.commands._common import (
+    KT,
+    add_aircraft_args,
+    aircraft_and_density,
+    check_plot_target,
+    inputs_of,
+    parse_values,
+)
+from tablegen.errors import InputRangeError
+
+#: The most trims one sweep runs (--airspeed-kt values x --flight-path-deg values), about two minutes.
+MAX_TRIMS = 5000
 
 COLUMNS = [
     ("airspeed_kt", "V [kt]", "{:7.1f}"),
@@ -42,18 +53,22 @@ def register(sub) -> None:
 def run(args) -> int:
     from tablegen.trim import trim
 
+    speeds = parse_values(args.airspeed_kt, "--airspeed-kt", MAX_TRIMS)
+    paths = parse_values(args.flight_path_deg, "--flight-path-deg", MAX_TRIMS)
+    if speeds.size * paths.size > MAX_TRIMS:
+        raise InputRangeError(f"--airspeed-kt x --flight-path-deg: {speeds.size} airspeeds x {paths.size} flight-path "
+                              f"angles = {speeds.size * paths.size} trims; expected at most {MAX_TRIMS}")
+    plot = check_plot_target(args.plot, inputs=inputs_of(args, "--aircraft"))
     aircraft, rho, _ = aircraft_and_density(args)
-    speeds = parse_values(args.airspeed_kt, "--airspeed-kt")
-    paths = parse_values(args.flight_path_deg, "--flight-path-deg")
-    check_plot_target(args.plot)
     records = []
     for g in paths:
         prev = None
         for v in speeds:
             prev = trim(aircraft, float(v) * KT, math.radians(float(g)), rho, guess=prev)
             records.append(prev.to_json())
-    if args.plot:
-        plot_trim(records, aircraft.name, args.plot)
+    if plot is not None:
+        with plot.writing() as path:
+            plot_trim(records, aircraft.name, path)
     if args.json:
         print(json.dumps(records[0] if len(records) == 1 else records, indent=2))
         return 0

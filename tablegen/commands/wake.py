@@ -13,8 +13,14 @@ from tablegen.commands._common import (
     check_plot_target,
     check_size,
     condition_from_args,
+    inputs_of,
 )
 from tablegen.errors import InputRangeError
+from tablegen.files import distinct
+
+#: The most node steps of the time-integrated wake through a manoeuvre (--maneuver): nodes per filament x blade
+#: steps; the shipped 10 s pull-ups with the longest wake (20 turns) at 1 deg need 1.7e8 (about 8 min on one core).
+MAX_WAKE_NODE_STEPS = 2e8
 
 
 def register(sub) -> None:
@@ -70,7 +76,7 @@ def run(args) -> int:
     for name, value in (("--flapping", args.flapping), ("--csv", args.csv), ("--interval-revs", args.interval_revs)):
         if value is not None:
             raise InputRangeError(f"{name} needs --maneuver FILE.toml")
-    check_plot_target(args.plot)
+    plot = check_plot_target(args.plot, inputs=inputs_of(args, "--aircraft"))
     aircraft, cond, tr, _ = condition_from_args(args)
     rep = wake_report(cond, options)
     chord = aircraft.rotor.chord
@@ -94,7 +100,8 @@ def run(args) -> int:
     if args.plot:
         from tablegen.wake.plot import plot_wake
 
-        plot_wake(cond, args.plot, options, rep)
+        with plot.writing() as path:
+            plot_wake(cond, path, options, rep)
         out["plot"] = str(args.plot)
     if args.json:  # no crossing of the outer half span (a short wake): null, not NaN (invalid JSON)
         print(json.dumps({k: _nan_none(v) if isinstance(v, float) else v for k, v in out.items()}, indent=2))
@@ -158,10 +165,21 @@ def run_maneuver(args, options) -> int:
     interval = 1.0 if args.interval_revs is None else args.interval_revs
     if not (math.isfinite(interval) and interval > 0):
         raise InputRangeError(f"--interval-revs: {interval}; expected > 0 revolutions")
-    check_output_dir("--csv", args.csv)
-    check_plot_target(args.plot)
+    inputs = inputs_of(args, "--aircraft", "--maneuver")
+    csv_out = check_output_dir("--csv", args.csv, ".csv", inputs)
+    plot = check_plot_target(args.plot, inputs=inputs)
+    distinct(csv_out, plot)
     aircraft, _, _ = aircraft_and_density(args)
     man = load_maneuver(args.maneuver)
+    # the time-integrated wake convects every node of every filament at every blade step: refused before the
+    # simulation when that work exceeds MAX_WAKE_NODE_STEPS
+    steps = man.duration * aircraft.rotor.omega / options.dpsi
+    nodes = options.turns * 2.0 * math.pi / options.dpsi + 1.0
+    if not steps * nodes <= MAX_WAKE_NODE_STEPS:
+        raise InputRangeError(f"--turns x --dpsi-deg: {options.turns:g} turns at {args.dpsi_deg:g} deg give "
+                              f"{nodes:.0f} nodes per filament x {steps:.0f} blade steps over the manoeuvre's "
+                              f"{man.duration:g} s = {steps * nodes:.3g} node steps; expected at most "
+                              f"{MAX_WAKE_NODE_STEPS:.0e}")
     rho = float(isa(args.altitude_m + man.altitude, args.isa_dt).density)
     flapping = args.flapping or "second-order"
     t0 = time.perf_counter()
@@ -193,10 +211,10 @@ def run_maneuver(args, options) -> int:
         "interactions_ti": [[it.to_json(chord) for it in rep.interactions[: args.max_interactions]]
                             for rep in res.ti],
     }
-    if args.csv:
+    if csv_out is not None:
         import csv
 
-        with open(args.csv, "w", newline="") as fh:
+        with csv_out.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(MANEUVER_CSV_COLUMNS)
             for r in rows:
@@ -205,9 +223,10 @@ def run_maneuver(args, options) -> int:
     if args.plot:
         from tablegen.wake.plot import plot_maneuver_wake
 
-        plot_maneuver_wake(res, args.plot, aircraft, title=(
-            f"{aircraft.name}, {man.name} ({flapping} flapping): tip-vortex wake, time-integrated (eq. 3.44) "
-            f"vs quasi-steady; {options.turns:g} turns, {math.degrees(options.dpsi):g} deg steps"))
+        with plot.writing() as path:
+            plot_maneuver_wake(res, path, aircraft, title=(
+                f"{aircraft.name}, {man.name} ({flapping} flapping): tip-vortex wake, time-integrated (eq. 3.44) "
+                f"vs quasi-steady; {options.turns:g} turns, {math.degrees(options.dpsi):g} deg steps"))
         out["plot"] = str(args.plot)
     if args.json:
         print(json.dumps(out, indent=2))

@@ -1,0 +1,317 @@
+"""Output files of both command lines (``tablegen``, ``qsam``): checked before the work, written whole or not at all.
+
+Every file a command writes (``--out``, ``--plot``, ``--csv``, ``-o``, the files of ``--out-dir``) is named once,
+before any work, with :func:`output`, which refuses with one line (:class:`OutputError`, exit code 2):
+
+- a directory; a path whose directory does not exist; a block device or a socket;
+- a directory that takes no new file (a probe file is created there and removed at once: ``/proc``, ``/sys``,
+  a read-only mount, no permission) or whose file system has no free block; an existing file not writable;
+- the same file as an input of the command or as another of its outputs, compared by device and inode
+  (:func:`same_file`), so a symlink, a hard link and ``./x`` against ``x`` are caught;
+- a character device or a FIFO (``/dev/null``, ``/dev/full``) is written in place; a zero-byte write probes it
+  (``/dev/full`` answers ENOSPC to it).
+
+:meth:`Output.open` (a file object) and :meth:`Output.writing` (a path, for a writer that opens the file itself,
+such as matplotlib's ``savefig``) write a temporary file beside the target (``.NAME.XXXXXXXX.tmp.SUFFIX``, the
+same suffix so the writer picks the same format) and rename it over the target only once the writing has
+finished. A failure at write time (ENOSPC, EIO, ...) removes the temporary file, leaves a previous file as it
+was and ends in one line naming the option, the path and the reason. A symlink keeps pointing to its target,
+which receives the new content; an existing file keeps its permissions. A process killed while writing leaves
+at most the hidden temporary file, never a truncated output.
+
+Standard output: :func:`guarded_stdout` (around the command in both programs' ``main``) probes it with a
+zero-byte write before the work, and turns a write failure (EPIPE, ENOSPC, ...) into :class:`OutputError`:
+one line on stderr and exit code 2, instead of a traceback or a silent exit 0.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import secrets
+import stat
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from tablegen.errors import InputRangeError
+
+
+class OutputError(InputRangeError):
+    """An output cannot be written (names the option, the path and the reason); printed as one line, exit 2.
+
+    Code that tolerates a missing optional feature with ``except InputRangeError`` (matplotlib absent) must let
+    this one through: a failed write is never skipped silently."""
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+def same_file(a, b) -> bool:
+    """Whether two paths are the same existing file (device and inode: symlinks, hard links, ``./x`` and ``x``)."""
+    try:
+        sa, sb = os.stat(a), os.stat(b)
+    except (OSError, ValueError):
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def _temp_name(target: Path) -> Path:
+    return target.with_name(f".{target.stem}.{secrets.token_hex(4)}.tmp{target.suffix}")
+
+
+def _create_temp(target: Path) -> Path:
+    """A new empty file beside ``target`` (permissions 0666 minus the umask, as a plain ``open`` gives)."""
+    while True:
+        tmp = _temp_name(target)
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
+
+
+@dataclass(frozen=True)
+class Output:
+    """One checked output (:func:`output`): ``name`` the option, ``path`` as given, ``target`` the file written
+    (symlinks followed), ``special`` a character device or FIFO written in place."""
+
+    name: str
+    path: str
+    target: Path
+    special: bool = False
+
+    def error(self, exc: OSError) -> OutputError:
+        return OutputError(f"{self.name}: cannot write {self.path!r}: {_reason(exc)}")
+
+    @contextmanager
+    def writing(self):
+        """Yield a path (str) to write; renamed over the target when the block ends without an error."""
+        if self.special:
+            try:
+                yield str(self.target)
+            except OSError as exc:
+                raise self.error(exc) from None
+            return
+        try:
+            tmp = _create_temp(self.target)
+        except OSError as exc:
+            raise self.error(exc) from None
+        done = False
+        try:
+            yield str(tmp)
+            if self.target.exists():
+                os.chmod(tmp, stat.S_IMODE(os.stat(self.target).st_mode))
+            os.replace(tmp, self.target)
+            done = True
+        except OSError as exc:
+            raise self.error(exc) from None
+        finally:
+            if not done:
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
+
+    @contextmanager
+    def open(self, mode: str = "w", **kwargs):
+        """Yield an open file (``open(..., mode, **kwargs)``) on the temporary file; see :meth:`writing`."""
+        with self.writing() as tmp, open(tmp, mode, **kwargs) as fh:
+            yield fh
+
+    def write_text(self, text: str, encoding: str = "utf-8") -> None:
+        with self.open("w", encoding=encoding) as fh:
+            fh.write(text)
+
+
+def _probe_special(name: str, text: str, target: Path) -> None:
+    try:
+        # non-blocking: a FIFO without a reader fails at once (ENXIO) instead of hanging
+        fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
+        try:
+            os.write(fd, b"")
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise OutputError(f"{name}: cannot write {text!r}: {_reason(exc)}") from None
+
+
+def _probe_directory(name: str, text: str, target: Path) -> None:
+    parent = target.parent
+    try:
+        os.unlink(_create_temp(target))
+    except OSError as exc:
+        raise OutputError(f"{name}: cannot write {text!r}: {_reason(exc)} (no new file can be made in "
+                          f"{str(parent)!r})") from None
+    try:
+        st = os.statvfs(parent)
+    except OSError:
+        return
+    free = st.f_bfree if hasattr(os, "geteuid") and os.geteuid() == 0 else st.f_bavail
+    if st.f_blocks > 0 and free == 0:
+        raise OutputError(f"{name}: cannot write {text!r}: No space left on device (no free block on the file "
+                          f"system of {str(parent)!r})")
+
+
+def output(name: str, path, *, inputs=(), example: str = "out.csv") -> Output | None:
+    """Check one output before any work (module docstring) and return it; ``None`` for ``path=None``.
+
+    Parameters
+    ----------
+    name : str
+        The option as the user wrote it (``--out``, ``--plot``, ``-o/--out``, ``output.csv``), for the messages.
+    path : str or Path or None
+    inputs : iterable of (label, path)
+        Every file the command reads (``None`` paths skipped); the output must be none of them.
+    example : str
+        A file name for the message when ``path`` is a directory.
+    """
+    if path is None:
+        return None
+    text = os.fspath(path)
+    if not text.strip():
+        raise OutputError(f"{name}: {text!r} is empty; expected a file name")
+    p = Path(text)
+    if p.is_dir():
+        raise OutputError(f"{name}: {text!r} is a directory; expected a file name in it, e.g. "
+                          f"{str(p / example)!r}")
+    target = Path(os.path.realpath(p))
+    parent = target.parent
+    if not parent.exists():
+        raise OutputError(f"{name}: directory {str(parent if p.is_symlink() else p.parent)!r} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"{name}: {str(parent)!r} is not a directory; expected a file name in an existing "
+                          "directory")
+    special = False
+    if target.exists():
+        mode = os.stat(target).st_mode
+        if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+            special = True
+        elif not stat.S_ISREG(mode):
+            raise OutputError(f"{name}: {text!r} is not a regular file; expected a file name (or a character "
+                              "device such as /dev/null)")
+        elif not os.access(target, os.W_OK):
+            raise OutputError(f"{name}: cannot write {text!r}: Permission denied (the file is read-only)")
+    if not special:
+        for label, inp in inputs:
+            if inp is not None and same_file(target, inp):
+                raise OutputError(f"{name}: {text!r} is the same file as the input {label} {os.fspath(inp)!r}; "
+                                  "expected another file name (writing it would destroy the input)")
+        _probe_directory(name, text, target)
+    else:
+        _probe_special(name, text, target)
+    return Output(name, text, target, special)
+
+
+def distinct(*outputs: Output | None) -> None:
+    """Refuse two outputs of one command that are the same file (by resolved path or by inode)."""
+    seen: list[Output] = []
+    for o in outputs:
+        if o is None:
+            continue
+        for s in seen:
+            if not (o.special and s.special) and (o.target == s.target or same_file(o.target, s.target)):
+                raise OutputError(f"{o.name}: {o.path!r} is the same file as {s.name} {s.path!r}; expected "
+                                  "different files")
+        seen.append(o)
+
+
+def output_dir(name: str, path, *, inputs=()) -> Path:
+    """``--out-dir``: its parent must exist; it is made if missing, must be a directory and take new files.
+    ``inputs`` (label, path): none of them may be the directory itself."""
+    text = os.fspath(path)
+    p = Path(text)
+    if not p.parent.is_dir():
+        raise OutputError(f"{name}: the parent folder of {text!r} does not exist")
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{name}: {text!r} exists and is not a directory; expected a folder for the outputs")
+    for label, inp in inputs:
+        if inp is not None and same_file(p, inp):
+            raise OutputError(f"{name}: {text!r} is the input {label}; expected another folder")
+    try:
+        p.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{name}: cannot make the folder {text!r}: {_reason(exc)}") from None
+    _probe_directory(name, text, p / "probe")
+    return p
+
+
+# ----------------------------------------------------------------------------------------------------------
+# standard output
+class _GuardedStream:
+    """``sys.stdout`` while a command runs: a failed write or flush raises :class:`OutputError`."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.failed = False
+
+    def _fail(self, exc: OSError):
+        self.failed = True
+        return OutputError(f"stdout: cannot write the output: {_reason(exc)}")
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+    def writelines(self, lines):
+        for line in lines:
+            self.write(line)
+
+    def flush(self):
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _fileno(stream):
+    try:
+        return stream.fileno()
+    except (AttributeError, ValueError, io.UnsupportedOperation):  # pytest's capture, a StringIO
+        return None
+
+
+@contextmanager
+def guarded_stdout(probe: bool = True):
+    """Run a command with a guarded ``sys.stdout`` (module docstring); ``probe`` a zero-byte write first."""
+    real = sys.stdout
+    if real is None:  # started with stdout closed: print() writes nothing
+        yield
+        return
+    fd = _fileno(real)
+    if probe and fd is not None:
+        try:
+            os.write(fd, b"")
+        except OSError as exc:
+            _silence(real, fd)
+            raise OutputError(f"stdout: cannot write the output: {_reason(exc)}") from None
+    guard = _GuardedStream(real)
+    sys.stdout = guard
+    try:
+        yield
+        guard.flush()
+    finally:
+        sys.stdout = real
+        if guard.failed and fd is not None:
+            _silence(real, fd)
+
+
+def _silence(stream, fd: int) -> None:
+    """Point a failed standard output at /dev/null, so that the interpreter's flush at exit does not fail
+    again (a second message, exit code 120)."""
+    if stream is not sys.__stdout__:
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+    except OSError:
+        pass
