@@ -26,6 +26,8 @@ from service.state import ALIGNS
 from tablegen.errors import ConfigError
 
 SINKS = ("zenoh", "mavlink", "csv")
+#: The farthest ground observer from the [reference] point, horizontally [m] (flat earth: d^2/2R = 0.2 km there).
+MAX_GROUND_DISTANCE_M = 50e3
 LOG_LEVELS = ("debug", "info", "warning", "error")
 
 
@@ -181,6 +183,9 @@ def _observer(i, raw, ref):
                 raise ConfigError(f"{where}.ned_m: {ned!r}; expected [north, east, down] in metres")
             n, e, d = (_num(f"{where}.ned_m[{k}]", v, -1e5, 1e5, "metres from the reference point")
                        for k, v in enumerate(ned))
+            if math.hypot(n, e) > MAX_GROUND_DISTANCE_M:  # the same bound as for latitude/longitude below
+                raise ConfigError(f"{where}.ned_m: {math.hypot(n, e) / 1e3:.4g} km from the reference point; "
+                                  f"expected within {MAX_GROUND_DISTANCE_M / 1e3:g} km (flat-earth approximation)")
             return GroundObserver(name, n, e, d)
         missing = {"latitude_deg", "longitude_deg", "altitude_m"} - set(raw)
         if missing:
@@ -193,9 +198,9 @@ def _observer(i, raw, ref):
         lon = _num(f"{where}.longitude_deg", raw["longitude_deg"], -180.0, 360.0, "degrees")
         alt = _num(f"{where}.altitude_m", raw["altitude_m"], -500.0, 9000.0, "metres")
         n, e, d = geodetic_to_ned(math.radians(lat), math.radians(lon), alt, ref)
-        if math.hypot(float(n), float(e)) > 50e3:
+        if math.hypot(float(n), float(e)) > MAX_GROUND_DISTANCE_M:
             raise ConfigError(f"{where}: {math.hypot(float(n), float(e)) / 1e3:.0f} km from the reference point; "
-                              "expected within 50 km (flat-earth approximation)")
+                              f"expected within {MAX_GROUND_DISTANCE_M / 1e3:g} km (flat-earth approximation)")
         return GroundObserver(name, float(n), float(e), float(d))
     raise ConfigError(f"{where}.kind: {kind!r}; expected \"direction\" or \"ground\"")
 
