@@ -59,11 +59,9 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -73,6 +71,7 @@ from tablegen.acoustics.geometry import Blade, Rotor, load_axes, rotation_chain,
 from tablegen.acoustics.metrics import LEVEL_NAMES, harmonic_levels, level_db
 from tablegen.acoustics.observers import Observers
 from tablegen.errors import ConfigError, InputRangeError
+from tablegen.maneuver import _check_keys, _show, _string, _table, read_toml
 from tablegen.point import SOURCES, canonical_sources
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.wake.loads import WakeOptions, bvi_acoustic_loads
@@ -126,35 +125,45 @@ class Microphone:
         return np.array([-n, e, -d], dtype=float)
 
 
+#: Keys of a microphone file and of one [[microphones]] table.
+_MIC_FILE_KEYS = ("name", "description", "source", "microphones")
+_MIC_KEYS = ("name", "ned_m")
+
+
 def load_microphones(path) -> list[Microphone]:
     """Read a microphone file (``configs/microphones/*.toml``, docs/maneuver-noise.md).
 
     Format: ``[[microphones]]`` tables with ``name`` and ``ned_m = [north, east, down]`` [m] (down = −1.2 for
-    a microphone on a 1.2 m tower), about the ground origin below the CG at the manoeuvre's t = 0.
+    a microphone on a 1.2 m tower), about the ground origin below the CG at the manoeuvre's t = 0; optional
+    top-level ``name``, ``description``, ``source`` strings. Every key is checked as in the manoeuvre files
+    (:mod:`tablegen.maneuver`): unknown keys, wrong types and missing keys raise a ConfigError naming the
+    file, the key path and the value.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"--microphones: {str(path)!r} is not a file; expected e.g. configs/microphones/<name>.toml")
-    try:
-        d = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p.name}: not a valid UTF-8 TOML file ({exc})") from None
-    mics = d.get("microphones")
+    p, d = read_toml(path, "--microphones", "configs/microphones/<name>.toml")
+    what = "[[microphones]] tables with name and ned_m = [north, east, down]"
+    _check_keys(f"{p.name}:", d, _MIC_FILE_KEYS, {"microphones": what})
+    for key in ("name", "description", "source"):
+        if key in d:
+            _string(f"{p.name}: {key}", d[key], f"a string (the file's {key})")
+    mics = d["microphones"]
     if not isinstance(mics, list) or not mics:
-        raise ConfigError(f"{p.name}: microphones: missing; expected [[microphones]] tables with name and ned_m")
+        raise ConfigError(f"{p.name}: microphones: {_show(mics)} is not a non-empty array of tables; expected {what}")
     out, names = [], set()
     for i, m in enumerate(mics):
         where = f"{p.name}: microphones[{i}]"
-        name = m.get("name") if isinstance(m, dict) else None
+        _table(where, m, "a [[microphones]] table with name and ned_m = [north, east, down]")
+        _check_keys(where, m, _MIC_KEYS, {"name": "the microphone's name (letters, digits, '-' or '_')",
+                                          "ned_m": "[north, east, down] in metres"})
+        name = m["name"]
         if not isinstance(name, str) or not name or not name.replace("_", "").replace("-", "").isalnum():
-            raise ConfigError(f"{where}.name: {name!r}; expected a non-empty name of letters, digits, '-' or '_'")
+            raise ConfigError(f"{where}.name: {_show(name)}; expected a non-empty name of letters, digits, '-' or '_'")
         if name in names:
             raise ConfigError(f"{where}.name: {name!r} appears twice; expected distinct names")
         names.add(name)
         ned = m.get("ned_m")
         if (not isinstance(ned, list) or len(ned) != 3
                 or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in ned)):
-            raise ConfigError(f"{where}.ned_m: {ned!r}; expected [north, east, down] in metres (3 finite numbers)")
+            raise ConfigError(f"{where}.ned_m: {_show(ned)}; expected [north, east, down] in metres (3 finite numbers)")
         if ned[2] >= 0:
             raise ConfigError(f"{where}.ned_m: down = {ned[2]:g} m; expected a microphone above the ground (down < 0, "
                               f"e.g. -{TOWER_HEIGHT_M} for a {TOWER_HEIGHT_M} m tower)")
@@ -702,6 +711,13 @@ def _revolution_metrics(trajectory, x_obs, t_rec, records, n_blades, n_t, c):
 # ----------------------------------------------------------------------------------------------------------
 # driver
 # ----------------------------------------------------------------------------------------------------------
+#: The farthest microphone from the flight path (at its closest approach) [m].
+MAX_MICROPHONE_DISTANCE_M = 20e3
+#: The most pressure samples of one run: the records of every microphone, image and source, and the microphones'
+#: pressure on one common time grid (float64: 800 MB each).
+MAX_RECORD_SAMPLES = 1e8
+
+
 def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseSettings | None = None) -> ManeuverNoise:
     """Time-accurate thickness, loading (and bvi) noise of a manoeuvre at ground microphones (module docstring).
 
@@ -738,6 +754,10 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
         o = int(np.argmin(dmin))
         raise InputRangeError(f"microphone {mics[o % n_mic].name}: the hub passes within {dmin[o]:.2f} m; expected "
                               f"microphones more than 2 R = {2 * rr:.2f} m from the flight path")
+    if dmin.max() > MAX_MICROPHONE_DISTANCE_M:  # a microphone 1e12 m away asked for terabytes of records
+        o = int(np.argmax(dmin))
+        raise InputRangeError(f"microphone {mics[o % n_mic].name}: {dmin[o]:.6g} m from the flight path at its "
+                              f"closest; expected within {MAX_MICROPHONE_DISTANCE_M:g} m")
     wall0 = time.perf_counter()
     blades = {src: _blade_geometry(tr, s.n_span_thickness if src == "thickness" else s.n_span_loads)
               for src in s.sources}
@@ -753,6 +773,16 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
     j_b = np.ceil(t_hb / dt - 1e-9).astype(np.int64)
     j_b[:, -1] = np.floor(t_hb[:, -1] / dt).astype(np.int64)
     j0 = j_b[:, 0]
+    # bounded before any record is allocated: the records, and the microphones' pressure on one common time grid
+    # (the pressure CSV of tablegen maneuver-noise)
+    n_rec = int((j_b[:, -1] - j0).sum()) * len(s.sources)
+    n_grid = int(j_b[:n_mic, -1].max() - j0[:n_mic].min()) * n_mic * (len(s.sources) + 1)
+    if max(n_rec, n_grid) > MAX_RECORD_SAMPLES:
+        raise InputRangeError(f"microphones: {max(n_rec, n_grid):.4g} pressure samples ({n_obs} records of "
+                              f"{len(s.sources)} sources at {s.n_t} samples per revolution, over "
+                              f"{(j_b[:, -1].max() - j0.min()) * dt:.4g} s of observer time); expected at most "
+                              f"{MAX_RECORD_SAMPLES:.0e}: fewer samples per revolution, a shorter manoeuvre or "
+                              "microphones closer together")
     rec = {src: [np.zeros(j_b[o, -1] - j0[o]) for o in range(n_obs)] for src in s.sources}
 
     def jobs_of(src):
