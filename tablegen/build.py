@@ -14,11 +14,15 @@ How the work is organised:
 - **Nothing lost.** HDF5 is not crash-safe, so points are never written into the table incrementally. Each
   finished unit is written as its own ``.npz`` file into a work folder next to the output
   (``<out>.parts/``), under a temporary name that is renamed atomically; a ``manifest.json`` there records
-  the configuration (aircraft sha256, grid, point settings, atmosphere, code version). A build started
-  again with the same command reuses every unit file and computes only the missing ones; a work folder of
-  another configuration is refused (``--force`` discards it). When every unit exists the table is assembled
-  under a temporary name in the work folder, fsynced, renamed onto the output with :func:`os.replace`, and
-  the work folder is removed.
+  the configuration (aircraft sha256, grid, point settings, atmosphere, code version). Every unit file
+  carries the sha256 of its arrays and of the manifest. A build started again with the same command
+  verifies every unit file whole (its checksum, the manifest it belongs to, and that the indices, axis
+  values, sphere and shapes it stores are those of the unit its name says) and computes only the missing
+  and the bad ones; a work folder of another configuration is refused (``--force`` discards it). Everything
+  in the work folder happens under its lock (``--force`` too: a build that runs keeps its work). When every
+  unit exists the table is assembled under a temporary name in the work folder, with the checksums of
+  format version 2 (docs/table-format.md, "Integrity"), fsynced, renamed onto the output with
+  :func:`os.replace`, and the work folder is removed.
 - **Failed points.** A point whose model fails (e.g. a supersonic blade tip) is stored with status 2 and
   the reason, NaN levels, and the build goes on (``table_point(catch=True)``).
 - **Executors.** The workers compute units and return arrays; only the process that runs the build writes
@@ -37,22 +41,33 @@ import json
 import math
 import os
 import shutil
+import stat
 import sys
 import threading
 import time
 import tomllib
-import zipfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
+from tablegen.acoustics.observers import sphere_grid
 from tablegen.aircraft import CONFIG_DIR, Aircraft, load_aircraft
 from tablegen.atmosphere import G0, isa
 from tablegen.errors import InputRangeError, UserError
 from tablegen.point import METRICS, N_HARMONICS, SOURCES, PointSettings, table_point, thickness_field
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
+from tablegen.table import (
+    CHECKSUM_ALGORITHM,
+    CHECKSUM_GROUP,
+    CHECKSUMS_ATTR,
+    FORMAT,
+    FORMAT_VERSION,
+    header_digests,
+    open_table,
+)
+from tablegen.table import point_checksum as _point_crc
 from tablegen.wake.loads import WakeOptions
 
 __all__ = [
@@ -71,8 +86,6 @@ __all__ = [
     "resolve_grid_path",
 ]
 
-FORMAT = "qsam-table"
-FORMAT_VERSION = 1
 #: Sources stored in a table, in order ("total" is the phase-correct sum of the other three).
 TABLE_SOURCES = ("total", *SOURCES)
 #: Rotor-state datasets of /state and their units.
@@ -97,6 +110,9 @@ MAX_POINTS = 100_000
 CT_MAX = 0.05
 PARTS_SUFFIX = ".parts"
 MANIFEST = "manifest.json"
+LOCK = "lock"
+#: The table while it is assembled, in the work folder.
+TMP_TABLE = "table.h5.tmp"
 PARTS_FORMAT = "qsam-build-parts"
 
 
@@ -412,6 +428,12 @@ def compute_unit(unit: Unit) -> dict:
         reasons.append("" if st.status == "ok" else (st.reason or "failed"))
         for i, nm in enumerate(STATE_NAMES):
             state[i, k] = getattr(st, nm)
+        bad = _not_a_good_point(out["levels"][:, :, k], out["harmonics"][:, k], state[:, k]) if status[k] == 1 else ""
+        if bad:  # a table reader refuses such an "ok" point: store it as failed, with the reason
+            status[k], reasons[-1] = 2, f"the model gave {bad}"
+            out["levels"][:, :, k] = np.nan
+            out["harmonics"][:, k] = np.nan
+            state[:, k] = np.nan
     out.update(
         i_mu=np.int64(unit.i_mu), i_alpha=np.int64(unit.i_alpha), mu=np.float64(unit.mu),
         alpha_tpp=np.float64(unit.alpha_tpp), ct=cts, state=state, status=status,
@@ -419,6 +441,18 @@ def compute_unit(unit: Unit) -> dict:
         cpu_s=np.float64(time.process_time() - c0),
     )  # fmt: skip
     return out
+
+
+def _not_a_good_point(levels, harmonics, state) -> str:
+    """What makes a point's result unusable at status ok ("" if nothing): the rule the table reader checks."""
+    if not np.all(np.isfinite(levels)):
+        return "non-finite levels"
+    if not np.all(np.isfinite(harmonics)) or np.any(harmonics < 0):
+        return "non-finite or negative harmonic mean squares"
+    miss = STATE_NAMES.index("miss_distance")
+    if not np.all(np.isfinite(np.delete(state, miss))) or np.isinf(state[miss]):
+        return "a non-finite rotor state"
+    return ""
 
 
 # ------------------------------------------------------------------------------------------------ executors
@@ -513,27 +547,130 @@ def _atomic_write_bytes(path: Path, write: Callable) -> None:
     _fsync_dir(path.parent)
 
 
-def _save_unit(parts: Path, name: str, result: dict) -> None:
-    _atomic_write_bytes(parts / f"{name}.npz", lambda fh: np.savez(fh, **result))
+def _unit_checksum(arrays: dict) -> str:
+    """sha256 over a unit file's arrays (every one but ``checksum``: name, dtype, shape and bytes)."""
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        if k == "checksum":
+            continue
+        a = np.ascontiguousarray(arrays[k])
+        h.update(f"{k}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
-_UNIT_KEYS = {"levels", "harmonics", "azimuth", "elevation", "bpf", "i_mu", "i_alpha", "ct", "state", "status",
-              "reason", "wall_s", "cpu_s"}
+def _save_unit(parts: Path, name: str, result: dict, fingerprint: str) -> None:
+    arrays = {k: np.asarray(v) for k, v in result.items()}
+    arrays["manifest_sha256"] = np.asarray(fingerprint)
+    arrays["checksum"] = np.asarray(_unit_checksum(arrays))
+    _atomic_write_bytes(parts / f"{name}.npz", lambda fh: np.savez(fh, **arrays))
 
 
-def _load_unit(path: Path, n_ct: int, full: bool = True) -> dict | None:
-    """A finished unit file (all arrays, or with ``full=False`` only its status), or None when it is missing,
-    unreadable or not of this grid (it is then recomputed)."""
+_UNIT_KEYS = {"levels", "harmonics", "azimuth", "elevation", "bpf", "i_mu", "i_alpha", "mu", "alpha_tpp", "ct",
+              "state", "status", "reason", "wall_s", "cpu_s", "manifest_sha256", "checksum"}  # fmt: skip
+#: Damaged unit files named one by one in the log; the rest are counted.
+N_DAMAGED_LOGGED = 10
+
+
+@dataclass(frozen=True)
+class _Expect:
+    """What every unit file of this build must hold besides its own indices and axis values."""
+
+    fingerprint: str  # sha256 of the manifest
+    n_ct: int
+    azimuth: np.ndarray
+    elevation: np.ndarray
+
+
+def _expect(want: dict, grid: Grid) -> _Expect:
+    az, el = sphere_grid(math.radians(grid.settings.sphere_step_deg))
+    return _Expect(_fingerprint(want), grid.ct.size, az, el)
+
+
+def _is(a, kind: str, shape: tuple) -> bool:
+    return a.dtype.kind in kind and a.shape == shape
+
+
+def _read_unit(path: Path, unit: Unit, expect: _Expect) -> tuple[dict | None, str]:
+    """A unit file verified whole: ``(arrays, "")``, or ``(None, why not)`` ("missing", damaged, of another
+    build, or holding another unit than its name says); the unit is then computed again."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None, "missing"
+    except OSError as exc:
+        return None, f"cannot be read ({exc.strerror})"
+    if not stat.S_ISREG(st.st_mode):
+        return None, "is not a regular file"
     try:
         with np.load(path, allow_pickle=False) as z:
-            if not _UNIT_KEYS <= set(z.files):
-                return None
-            d = {k: z[k] for k in z.files} if full else {"status": z["status"]}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
-        return None
-    if d["status"].shape != (n_ct,) or not np.all((d["status"] == 1) | (d["status"] == 2)):
-        return None
-    return d
+            lacking = _UNIT_KEYS - set(z.files)
+            if lacking:
+                return None, f"is incomplete (no {sorted(lacking)[0]!r} array)"
+            d = {k: z[k] for k in z.files}
+    except Exception as exc:  # damaged bytes make zipfile's and numpy's parsers raise almost anything
+        return None, f"is unreadable ({type(exc).__name__})"
+    c = d["checksum"]
+    if not (_is(c, "U", ()) and c.item() == _unit_checksum(d)):
+        return None, "does not match its checksum (damaged)"
+    m = d["manifest_sha256"]
+    if not (_is(m, "U", ()) and m.item() == expect.fingerprint):
+        return None, "belongs to another build (its manifest differs)"
+    if not all(_is(d[k], "iu", ()) for k in ("i_mu", "i_alpha")) or (int(d["i_mu"]), int(d["i_alpha"])) != (
+            unit.i_mu, unit.i_alpha):  # fmt: skip
+        held = (d["i_mu"].tolist(), d["i_alpha"].tolist())
+        return None, f"holds unit {held}, not ({unit.i_mu}, {unit.i_alpha}) (renamed or moved?)"
+    n_ct, n_az, n_el = expect.n_ct, expect.azimuth.size, expect.elevation.size
+    ns, nm = len(TABLE_SOURCES), len(METRICS)
+    shapes = {
+        "mu": ("f", ()), "alpha_tpp": ("f", ()), "ct": ("f", (n_ct,)), "bpf": ("f", ()),
+        "azimuth": ("f", (n_az,)), "elevation": ("f", (n_el,)), "levels": ("f", (ns, nm, n_ct, n_az, n_el)),
+        "harmonics": ("f", (ns, n_ct, n_az, n_el, N_HARMONICS)), "state": ("f", (len(STATE_NAMES), n_ct)),
+        "status": ("i", (n_ct,)), "reason": ("U", (n_ct,)),
+    }  # fmt: skip
+    for k, (kind, shape) in shapes.items():
+        if not _is(d[k], kind, shape):
+            return None, f"holds {k} of type {d[k].dtype} and shape {d[k].shape}; expected {shape}"
+    if d["mu"].item() != unit.mu or d["alpha_tpp"].item() != unit.alpha_tpp or d["ct"].tolist() != list(unit.ct):
+        return None, (f"holds mu {d['mu'].item():.6g}, alpha_TPP {math.degrees(d['alpha_tpp'].item()):.6g} deg "
+                      "and C_T values other than the grid's at its place")  # fmt: skip
+    if not (np.array_equal(d["azimuth"], expect.azimuth) and np.array_equal(d["elevation"], expect.elevation)):
+        return None, "holds another sphere than the grid's point settings give"
+    if not (np.all((d["status"] == 1) | (d["status"] == 2)) and math.isfinite(d["bpf"].item())):
+        return None, "holds a status other than 1 or 2, or a non-finite BPF"
+    return d, ""
+
+
+def _odd_entries(parts: Path, units: list[Unit]) -> None:
+    """Refuse (one line) a directory or another non-file where the build writes or reads a file."""
+    names = [f"{u.name}.npz" for u in units] + [MANIFEST, TMP_TABLE] + sorted(p.name for p in parts.glob(".*.tmp"))
+    for n in names:
+        try:
+            mode = os.stat(parts / n).st_mode
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            raise InputRangeError(f"--out: work folder {str(parts)!r}: {n} cannot be read ({exc.strerror}); "
+                                  "expected a file written by tablegen build") from None  # fmt: skip
+        if not stat.S_ISREG(mode):
+            kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+            raise InputRangeError(f"--out: work folder {str(parts)!r}: {n} is {kind}; expected a file written by "
+                                  "tablegen build (remove it, or rerun with --force to discard the work folder)")
+
+
+def _clear_parts(parts: Path) -> None:
+    """--force, under the lock: everything in the work folder but the lock file goes."""
+    try:
+        for p in parts.iterdir():
+            if p.name == LOCK:
+                continue
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+    except OSError as exc:
+        raise InputRangeError(f"--force: cannot empty the work folder {str(parts)!r} ({exc.strerror}: "
+                              f"{exc.filename}); expected a folder tablegen build can write") from None  # fmt: skip
 
 
 def code_version() -> str:
@@ -564,6 +701,30 @@ def _manifest(aircraft_text: str, grid: Grid) -> dict:
     }
 
 
+def _fingerprint(want: dict) -> str:
+    return _sha256(json.dumps(want, sort_keys=True))
+
+
+_JSON_KINDS = {list: "an array", str: "a string", int: "a number", float: "a number", bool: "true or false",
+               type(None): "null"}  # fmt: skip
+
+
+def _prepare_manifest(parts: Path, want: dict) -> None:
+    """Under the lock: check the work folder's manifest, or write it into a folder without one."""
+    if os.path.lexists(parts / MANIFEST):
+        _check_manifest(parts, want)
+        return
+    if any(parts.glob("u*.npz")):
+        raise InputRangeError(f"--out: work folder {str(parts)!r} holds unit files but no {MANIFEST}; expected the "
+                              "parts of an unfinished build with its manifest (rerun with --force to discard the "
+                              "folder)")  # fmt: skip
+    try:
+        _atomic_write_bytes(parts / MANIFEST, lambda fh: fh.write(json.dumps(want, indent=1).encode()))
+    except OSError as exc:
+        raise InputRangeError(f"--out: cannot write {MANIFEST} into the work folder {str(parts)!r} "
+                              f"({exc.strerror}); expected a writable directory") from None  # fmt: skip
+
+
 def _check_manifest(parts: Path, want: dict) -> None:
     path = parts / MANIFEST
     try:
@@ -571,6 +732,11 @@ def _check_manifest(parts: Path, want: dict) -> None:
     except (OSError, ValueError):
         raise InputRangeError(f"--out: work folder {str(parts)!r} has no readable {MANIFEST}; expected the parts "
                               "of an unfinished build (rerun with --force to discard the folder)") from None
+    if not isinstance(have, dict):
+        kind = _JSON_KINDS.get(type(have), type(have).__name__)
+        raise InputRangeError(f"--out: work folder {str(parts)!r}: {MANIFEST} holds {kind}, not the object "
+                              "tablegen build writes; expected the manifest of an unfinished build (rerun with "
+                              "--force to discard the folder)")  # fmt: skip
     for key, value in want.items():
         if have.get(key) != value:
             shown = (lambda v: (str(v)[:16] + "...") if len(str(v)) > 19 else str(v))  # noqa: E731
@@ -583,16 +749,44 @@ def _check_manifest(parts: Path, want: dict) -> None:
 
 @contextlib.contextmanager
 def _lock(parts: Path):
-    """Only one build per work folder (released by the kernel when the process dies, even on SIGKILL)."""
+    """Only one build per work folder (released by the kernel when the process dies, even on SIGKILL).
+
+    Creates the work folder if needed and takes the lock before anything in it is read, written or removed.
+    A build that finished may remove the folder between our open and our lock: the lock is then on a file
+    that is gone (another inode than the path's), and is taken again.
+    """
     import fcntl
 
-    fh = open(parts / "lock", "a")
-    try:
+    path = parts / LOCK
+    for _ in range(5):
+        try:
+            parts.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise InputRangeError(f"--out: cannot create the work folder {str(parts)!r} ({exc.strerror}); "
+                                  "expected a writable directory") from None  # fmt: skip
+        try:
+            fh = open(path, "a")
+        except OSError as exc:
+            raise InputRangeError(f"--out: cannot open the work folder's lock file {str(path)!r} ({exc.strerror}); "
+                                  "expected a file tablegen build can create there (remove what is in its place, "
+                                  "or rerun elsewhere)") from None  # fmt: skip
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
+            fh.close()
             raise InputRangeError(f"--out: another build is running on {str(parts)!r}; expected one build per "
-                                  "output") from None  # fmt: skip
+                                  "output (nothing was changed; wait for it, or stop it first)") from None  # fmt: skip
+        try:
+            same = os.path.samestat(os.stat(path), os.fstat(fh.fileno()))
+        except OSError:
+            same = False
+        if same:
+            break
+        fh.close()
+    else:
+        raise InputRangeError(f"--out: the work folder {str(parts)!r} was removed again and again while its lock "
+                              "was taken; expected one build per output")  # fmt: skip
+    try:
         yield
     finally:
         fh.close()
@@ -620,11 +814,21 @@ def _h5py():
     return h5py
 
 
-def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, parts: Path, units: list[Unit]) -> dict:
-    """Write the complete table to ``tmp`` from the unit files (one column at a time) and fsync it."""
+def _unit_for_assembly(parts: Path, u: Unit, expect: _Expect) -> dict:
+    d, why = _read_unit(parts / f"{u.name}.npz", u, expect)
+    if d is None:
+        raise InputRangeError(f"--out: unit file {u.name}.npz in {str(parts)!r} {why}, after it was checked; "
+                              "expected it to stay (rerun the same command to compute it again)")  # fmt: skip
+    return d
+
+
+def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, parts: Path, units: list[Unit],
+              expect: _Expect) -> dict:  # fmt: skip
+    """Write the complete table to ``tmp`` from the verified unit files (one column at a time), with the
+    checksums of format version 2, and fsync it."""
     h5py = _h5py()
-    first = _load_unit(parts / f"{units[0].name}.npz", grid.ct.size)
-    az, el = first["azimuth"], first["elevation"]
+    first = _unit_for_assembly(parts, units[0], expect)
+    az, el = expect.azimuth, expect.elevation
     n_mu, n_al, n_ct = grid.shape
     sph = (az.size, el.size)
     s = grid.settings
@@ -677,16 +881,18 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
         state = {nm: np.full(grid.shape, np.nan) for nm in STATE_NAMES}
         status = np.zeros(grid.shape, dtype=np.int8)
         reason = np.empty(grid.shape, dtype=object)
+        crc = {key: np.zeros(grid.shape, dtype=np.uint32) for key in (*lv, *hm)}
         for u in units:
-            d = first if u is units[0] else _load_unit(parts / f"{u.name}.npz", n_ct)
-            if d is None:
-                raise InputRangeError(f"--out: unit file {u.name}.npz in {str(parts)!r} became unreadable; "
-                                      "expected it to stay (rerun the same command to recompute it)")  # fmt: skip
+            d = first if u is units[0] else _unit_for_assembly(parts, u, expect)
             i, j = u.i_mu, u.i_alpha
             for si, src in enumerate(TABLE_SOURCES):
                 for mi, m in enumerate(METRICS):
                     lv[src, m][i, j] = d["levels"][si, mi]
+                    for k in range(n_ct):
+                        crc[src, m][i, j, k] = _point_crc(d["levels"][si, mi, k])
                 hm[src][i, j] = d["harmonics"][si]
+                for k in range(n_ct):
+                    crc[src][i, j, k] = _point_crc(d["harmonics"][si, k])
             for k, nm in enumerate(STATE_NAMES):
                 state[nm][i, j] = d["state"][k]
             status[i, j] = d["status"]
@@ -701,7 +907,12 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
             raise RuntimeError("a grid point has no status")
         counts["ok"] = int(np.sum(status == 1))
         counts["failed"] = int(np.sum(status == 2))
+        for key, values in crc.items():
+            path = f"{CHECKSUM_GROUP}/levels/{key[0]}/{key[1]}" if isinstance(key, tuple) else \
+                f"{CHECKSUM_GROUP}/harmonics/{key}"  # fmt: skip
+            f.create_dataset(path, data=values).attrs["meaning"] = "CRC-32 of each point's float32 sphere"
         a["complete"] = True
+        a[CHECKSUMS_ATTR] = json.dumps({"algorithm": CHECKSUM_ALGORITHM, "digests": header_digests(f)})
         f.flush()
     with open(tmp, "rb+") as fh:
         os.fsync(fh.fileno())
@@ -724,6 +935,7 @@ class BuildSummary:
     units_total: int = 0
     units_computed: int = 0
     units_reused: int = 0
+    units_damaged: int = 0  # unit files found damaged, of another build or misplaced, and computed again
     executor: str = ""
     wall_s: float = 0.0
     cpu_s: float | None = None
@@ -847,33 +1059,34 @@ def _check_existing(out: Path, parts: Path, force: bool) -> None:
 
 def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, scheduler, force, progress, log,
            t_start) -> BuildSummary:  # fmt: skip
-    if parts.is_dir() and force:
-        shutil.rmtree(parts)
-    resumed = parts.is_dir()
-    if resumed:
-        _check_manifest(parts, want)
-    else:
-        try:
-            parts.mkdir()
-        except OSError as exc:
-            raise InputRangeError(f"--out: cannot create the work folder {str(parts)!r} ({exc.strerror}); "
-                                  "expected a writable directory") from None  # fmt: skip
-        _atomic_write_bytes(parts / MANIFEST, lambda fh: fh.write(json.dumps(want, indent=1).encode()))
-
     units = [
         Unit(i, j, float(grid.mu[i]), float(grid.alpha_tpp[j]), tuple(float(c) for c in grid.ct), aircraft,
              grid.settings, grid.density, grid.speed_of_sound)
         for i in range(grid.mu.size) for j in range(grid.alpha_tpp.size)
     ]  # fmt: skip
     n_ct = grid.ct.size
-    with _lock(parts):
+    expect = _expect(want, grid)
+    with _lock(parts):  # before anything in the work folder is read, written or removed (--force too)
+        if force:
+            _clear_parts(parts)
+        _odd_entries(parts, units)
+        _prepare_manifest(parts, want)
         for stale in parts.glob(".*.tmp"):
             stale.unlink(missing_ok=True)
         todo = []
+        damaged = []
         cpu = busy = 0.0
         for u in units:
-            if _load_unit(parts / f"{u.name}.npz", n_ct, full=False) is None:
+            d, why = _read_unit(parts / f"{u.name}.npz", u, expect)
+            if d is None:
                 todo.append(u)
+                if why != "missing":
+                    damaged.append((u, why))
+            del d
+        for u, why in damaged[:N_DAMAGED_LOGGED]:
+            log(f"tablegen build: unit file {u.name}.npz in {parts} {why}: computing it again")
+        if len(damaged) > N_DAMAGED_LOGGED:
+            log(f"tablegen build: ... and {len(damaged) - N_DAMAGED_LOGGED} more unit files to compute again")
         reused = len(units) - len(todo)
         if scheduler:
             executor = f"dask scheduler {scheduler}"
@@ -896,20 +1109,21 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
                 results = _run_inline(todo)
             names = {(u.i_mu, u.i_alpha): u.name for u in todo}
             for res in results:
-                _save_unit(parts, names[int(res["i_mu"]), int(res["i_alpha"])], res)
+                _save_unit(parts, names[int(res["i_mu"]), int(res["i_alpha"])], res, expect.fingerprint)
                 cpu += float(res["cpu_s"])
                 busy += float(res["wall_s"])
                 bar.update(n_ct)
         finally:
             bar.close()
-        tmp = parts / "table.h5.tmp"
+        tmp = parts / TMP_TABLE
         tmp.unlink(missing_ok=True)
         t_asm = time.perf_counter()
-        counts = _assemble(tmp, grid, aircraft, aircraft_text, parts, units)
+        counts = _assemble(tmp, grid, aircraft, aircraft_text, parts, units, expect)
         t_asm = time.perf_counter() - t_asm
+        open_table(tmp, cache_bytes=0).close()  # the header verifies (TableError otherwise) before it is published
         os.replace(tmp, out)
         _fsync_dir(out.parent)
-    shutil.rmtree(parts, ignore_errors=True)
+        shutil.rmtree(parts, ignore_errors=True)  # still under the lock: no other build starts on a folder going away
     summary = BuildSummary(str(out), grid.name, grid.shape, (0, 0))
     import h5py
 
@@ -926,6 +1140,7 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
                                          "ct": float(grid.ct[idx[2]]), "reason": reason})  # fmt: skip
     summary.points_ok, summary.points_failed = counts["ok"], counts["failed"]
     summary.units_total, summary.units_computed, summary.units_reused = len(units), len(todo), reused
+    summary.units_damaged = len(damaged)
     summary.executor = executor
     summary.wall_s = time.perf_counter() - t_start
     summary.assemble_s = t_asm

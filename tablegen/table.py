@@ -1,9 +1,16 @@
-"""Reader of a Q-SAM noise table (HDF5, format version 1; layout in docs/table-format.md, reader in
-docs/table-format.md, "Reading a table").
+"""Reader of a Q-SAM noise table (HDF5, format version 2, and 1 without checksums; layout in
+docs/table-format.md, reader in docs/table-format.md, "Reading a table").
 
 The online service imports this module: it uses numpy and h5py only (and ``tablegen.errors``), opens and
 validates a table once, keeps the small arrays (axes, rotor state, status) in memory and reads the large ones
 (a grid point's sphere of one source and metric, or its 40 harmonics) lazily through a bounded LRU cache.
+
+Integrity (docs/table-format.md, "Integrity"): a version-2 table carries a CRC-32 of every attribute and every
+small dataset (``checksums_json``, verified at open) and of every grid point's sphere (``/checksums/...``,
+verified when the point is first read into the cache, or by :meth:`Table.verify` for the whole file). The
+values of an ok point are checked when it is read (finite levels, finite mean squares >= 0). A version-1
+table has no checksums: it is opened with a :class:`TableWarning` (its values are still checked), or refused
+with ``require_checksums=True``.
 
 Interpolation (re-derived, not from the seed; the choices are argued in docs/table-format.md, "Reading a table"):
 
@@ -37,6 +44,8 @@ import json
 import math
 import threading
 import time
+import warnings
+import zlib
 from bisect import bisect_right
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -54,13 +63,28 @@ __all__ = [
     "Lookup",
     "SphereIndex",
     "Table",
+    "TableWarning",
+    "header_digests",
     "open_table",
+    "point_checksum",
 ]
 
 #: The ``format`` root attribute of a Q-SAM table.
 FORMAT = "qsam-table"
-#: The format version this reader supports.
-FORMAT_VERSION = 1
+#: The format version tablegen build writes and this reader verifies (2: with checksums).
+FORMAT_VERSION = 2
+#: Format versions this reader opens: 2, and 1 (no checksums: with a TableWarning, or refused when
+#: ``require_checksums``).
+READ_VERSIONS = (1, 2)
+#: Root attribute (version 2): JSON ``{"algorithm": "crc32", "digests": {item: 8 hex digits}}`` over every
+#: attribute but itself and every dataset but the points' (see :func:`header_digests`).
+CHECKSUMS_ATTR = "checksums_json"
+#: Group (version 2) of the per-point CRC-32 datasets: ``/checksums/levels/<source>/<metric>`` and
+#: ``/checksums/harmonics/<source>``, uint32 (n_mu, n_alpha, n_ct) (see :func:`point_checksum`).
+CHECKSUM_GROUP = "checksums"
+CHECKSUM_ALGORITHM = "crc32"
+#: Top-level groups whose datasets are checked point by point, not as a whole at open.
+POINT_GROUPS = ("levels", "harmonics")
 #: Rotor-state datasets under ``/state`` (besides ``status`` and ``reason``).
 STATE_NAMES = ("lambda_tpp", "lambda_i", "theta0", "A1", "B1", "a0", "airspeed", "thrust", "miss_distance")
 #: Short metric names accepted besides the file's (``tablegen plot --metric``).
@@ -91,6 +115,69 @@ REQUIRED_ATTRS = (
     "metrics", "n_harmonics", "bands_json",
 )  # fmt: skip
 _ANGLE_TOL = 1e-9
+REBUILD = "rebuild it with tablegen build"
+
+
+class TableWarning(UserWarning):
+    """A table that can be used but not verified (format version 1: no checksums)."""
+
+
+def point_checksum(values) -> int:
+    """CRC-32 of one grid point's sphere (levels (n_az, n_el) or harmonics (n_az, n_el, 40)) as float32
+    little-endian bytes in C order: the value stored in ``/checksums/...`` (docs/table-format.md)."""
+    return zlib.crc32(np.ascontiguousarray(values, dtype="<f4"))
+
+
+def _attr_bytes(v) -> bytes:
+    return json.dumps(_plain(v), ensure_ascii=False).encode("utf-8")
+
+
+def _dataset_bytes(ds) -> bytes:
+    import h5py
+
+    if h5py.check_string_dtype(ds.dtype) is not None:
+        v = np.asarray(ds.asstr()[()], dtype=object)
+        return json.dumps({"shape": list(v.shape), "values": [str(x) for x in v.ravel()]},
+                          ensure_ascii=False).encode("utf-8")  # fmt: skip
+    a = np.asarray(ds[()])
+    a = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
+    return f"{a.dtype.str}{a.shape}".encode() + a.tobytes()
+
+
+def header_digests(f) -> dict:
+    """CRC-32 (8 hex digits) of every attribute of an open h5py file but ``checksums_json`` and of every
+    dataset but the points' (``/levels``, ``/harmonics``: those are checked point by point).
+
+    Keys: ``/@name`` for a root attribute, ``/axes/mu`` for a dataset, ``/axes/mu@unit`` for an attribute of
+    an object. An attribute is hashed as the JSON of its plain value, a numeric dataset as its little-endian
+    dtype, shape and bytes, a string dataset as the JSON of its shape and strings.
+    """
+    out = {}
+
+    def add_attrs(path, obj):
+        for k in obj.attrs:
+            if path == "/" and k == CHECKSUMS_ATTR:
+                continue
+            out[f"{path}@{k}"] = f"{zlib.crc32(_attr_bytes(obj.attrs[k])):08x}"
+
+    add_attrs("/", f)
+
+    def visit(name, obj):
+        path = "/" + name
+        add_attrs(path, obj)
+        if hasattr(obj, "shape") and name.split("/", 1)[0] not in POINT_GROUPS:
+            out[path] = f"{zlib.crc32(_dataset_bytes(obj)):08x}"
+
+    f.visititems(visit)
+    return out
+
+
+def _item(key: str) -> str:
+    """A :func:`header_digests` key in words."""
+    path, _, attr = key.partition("@")
+    if not attr:
+        return f"dataset {path}"
+    return f"root attribute {attr}" if path == "/" else f"attribute {attr!r} of {path}"
 
 
 #: Floor of the stored levels and harmonic levels when read [dB re 20 uPa] (see Table._slab).
@@ -246,9 +333,12 @@ class Table:
     state_arrays : dict name -> (n_mu, n_alpha, n_ct) float64 (lambda_tpp, ..., miss_distance)
     attrs : dict of every root attribute as plain Python values
     reference_radius : float, the sphere radius r_ref [m]
+    format_version : int (2, or 1 for a table without checksums)
+    checksums : bool, the table carries checksums (version 2): the header was verified at open and each point
+        is verified when first read (``require_checksums=True`` refuses a version-1 table)
     """
 
-    def __init__(self, path, cache_bytes: int = DEFAULT_CACHE_BYTES):
+    def __init__(self, path, cache_bytes: int = DEFAULT_CACHE_BYTES, *, require_checksums: bool = False):
         try:
             import h5py
         except ImportError:
@@ -270,7 +360,7 @@ class Table:
             raise TableError(f"table {name!r}: {kind} ({msg}); expected a Q-SAM table written by tablegen "
                              "build") from None
         try:
-            self._read_header(name)
+            self._read_header(name, require_checksums)
         except TableError:
             self._f.close()
             raise
@@ -280,9 +370,14 @@ class Table:
                              f"{FORMAT} version {FORMAT_VERSION} file") from None
         self._cache = _LRU(cache_bytes)
         self._where_memo: tuple | None = None
+        if not self.checksums:
+            warnings.warn(TableWarning(
+                f"table {name!r}: format_version 1 carries no checksums, so damage to its data cannot be detected "
+                f"(the values of each point are still checked when read); {REBUILD} for a verified table"),
+                stacklevel=3)  # fmt: skip
 
     # ---------------------------------------------------------------------------------------------- opening
-    def _read_header(self, name: str) -> None:
+    def _read_header(self, name: str, require_checksums: bool) -> None:
         f = self._f
         a = f.attrs
         fmt = _text(a["format"]) if "format" in a else None
@@ -290,18 +385,24 @@ class Table:
             found = "no 'format' attribute" if fmt is None else f"format {fmt!r}"
             raise TableError(f"table {name!r}: not a Q-SAM table ({found}); expected format {FORMAT!r}")
         ver = _plain(a["format_version"]) if "format_version" in a else None
-        if not (isinstance(ver, int) and not isinstance(ver, bool) and ver == FORMAT_VERSION):
+        if not (isinstance(ver, int) and not isinstance(ver, bool) and ver in READ_VERSIONS):
             raise TableError(f"table {name!r}: format_version {ver!r} is not supported; this reader supports "
-                             f"format_version {FORMAT_VERSION}")
+                             f"format_version {FORMAT_VERSION} (and 1, without checksums)")
+        self.format_version = ver
+        #: whether the table carries checksums (format version 2): verified at open and at each point's first read
+        self.checksums = ver >= 2
+        if not self.checksums and require_checksums:
+            raise TableError(f"table {name!r}: format_version 1 carries no checksums, so its data cannot be "
+                             f"verified; expected format_version {FORMAT_VERSION}: {REBUILD}")
         complete = _plain(a["complete"]) if "complete" in a else None
         if complete is not True and not (isinstance(complete, int) and complete == 1):
             found = "no 'complete' attribute" if complete is None else f"complete = {complete!r}"
             raise TableError(f"table {name!r}: incomplete ({found}); the build did not finish, expected "
                              "complete = True")
-        missing = [k for k in REQUIRED_ATTRS if k not in a]
+        missing = [k for k in (*REQUIRED_ATTRS, *((CHECKSUMS_ATTR,) if self.checksums else ())) if k not in a]
         if missing:
             raise TableError(f"table {name!r}: root attribute(s) {', '.join(missing)} missing; expected every "
-                             f"attribute of format version {FORMAT_VERSION}")
+                             f"attribute of format version {ver}")
         self.attrs = {k: _plain(v) for k, v in a.items()}
         # axes
         axes = {}
@@ -354,6 +455,26 @@ class Table:
         self._status_flat = self.status.ravel().tolist()
         rds = self._dataset(name, "state/reason", n3)
         self.reasons = np.asarray(rds.asstr()[()] if rds.dtype.kind == "O" else rds[()].astype(str), dtype=object)
+        ok = self.status == STATUS_OK
+        for k, v in self.state_arrays.items():
+            # miss_distance is NaN at an ok point where no vortex crosses the blade
+            bad = ok & (np.isinf(v) if k == "miss_distance" else ~np.isfinite(v))
+            if np.any(bad):
+                idx = tuple(int(i) for i in np.argwhere(bad)[0])
+                raise TableError(f"table {name!r}: /state/{k} is {float(v[idx])!r} at point {idx}, an ok point "
+                                 "(status 1); expected a finite value")
+        self._point_crc = None
+        if self.checksums:
+            self._point_crc = {}
+            for key in self._ds:
+                kind, s, m = key
+                path = f"{CHECKSUM_GROUP}/{kind}/{s}" + (f"/{m}" if m else "")
+                ds = self._dataset(name, path, n3)
+                if ds.dtype != np.uint32:
+                    raise TableError(f"table {name!r}: dataset /{path} has type {ds.dtype}; expected uint32 "
+                                     "CRC-32 values")
+                self._point_crc[key] = np.asarray(ds[()], dtype=np.uint32).ravel().tolist()
+            self._verify_header(name)
         # precomputed for the per-call path
         self._axes3 = [self.mu.tolist(), self.alpha_tpp.tolist(), self.ct.tolist()]
         self._strides = (n3[1] * n3[2], n3[2], 1)
@@ -361,6 +482,33 @@ class Table:
         self._az_ext = np.append(az, az[0] + 2 * math.pi)
         self._n_az, self._n_el = n_az, n_el
         self._az_list, self._el_list = self._az_ext.tolist(), np.asarray(self.elevation, float).tolist()
+
+    def _verify_header(self, name: str) -> None:
+        """Every attribute and small dataset against ``checksums_json`` (version 2)."""
+        try:
+            stored = json.loads(_text(self._f.attrs[CHECKSUMS_ATTR]))
+            good = (isinstance(stored, dict) and stored.get("algorithm") == CHECKSUM_ALGORITHM
+                    and isinstance(stored.get("digests"), dict))  # fmt: skip
+        except ValueError:
+            good = False
+        if not good:
+            raise TableError(f"table {name!r}: root attribute {CHECKSUMS_ATTR} is not the checksum record tablegen "
+                             f"build writes (damaged?); expected a JSON object with algorithm "
+                             f"{CHECKSUM_ALGORITHM!r} and its digests: {REBUILD}")
+        want = stored["digests"]
+        have = header_digests(self._f)
+        for key, crc in have.items():
+            if key not in want:
+                raise TableError(f"table {name!r}: {_item(key)} is not covered by the table's checksums (added "
+                                 "after the build?); expected only what tablegen build writes")
+            if want[key] != crc:
+                raise TableError(f"table {name!r}: {_item(key)} does not match its checksum (crc32 {crc} read, "
+                                 f"{want[key]!s:.8} stored); the file is damaged or was changed after the build: "
+                                 f"{REBUILD}")
+        for key in want:
+            if key not in have:
+                raise TableError(f"table {name!r}: {_item(key)} missing; expected every item of the table's "
+                                 f"checksums: {REBUILD}")
 
     def _dataset(self, name, key, shape):
         f = self._f
@@ -463,14 +611,9 @@ class Table:
         v = self._cache.get(key)
         if v is not None:
             return v
-        i, rest = divmod(flat, self._strides[0])
-        j, k = divmod(rest, self._strides[1])
-        ds = self._ds[(kind, source, metric)]
-        try:
-            a = np.asarray(ds[i, j, k], dtype=np.float32)
-        except (OSError, ValueError) as exc:
-            raise TableError(f"table {str(self.path)!r}: cannot read {ds.name} at point ({i}, {j}, {k}) "
-                             f"({exc}); the file is damaged") from None
+        a, problem = self._read_point(kind, source, metric, flat)
+        if problem:
+            raise TableError(f"table {str(self.path)!r}: {problem}")
         if kind == "harmonics":
             with np.errstate(invalid="ignore"):
                 a = (10.0 * np.log10(np.maximum(a, np.float32(MS_FLOOR)) / np.float32(P_REF**2))).astype(np.float32)
@@ -485,6 +628,64 @@ class Table:
         a.setflags(write=False)
         self._cache.put(key, a)
         return a
+
+    def _read_point(self, kind: str, source: str, metric, flat: int):
+        """One grid point's sphere as stored (float32, (n_az, n_el[, 40])), verified: its CRC-32 (version 2)
+        and, at an ok point, finite values (and mean squares >= 0). Returns ``(array, None)`` or
+        ``(None, what is wrong)`` (a phrase naming the dataset and the point)."""
+        i, rest = divmod(flat, self._strides[0])
+        j, k = divmod(rest, self._strides[1])
+        ds = self._ds[(kind, source, metric)]
+        where = (f"{ds.name} at point ({i}, {j}, {k}) (mu {self.mu[i]:.6g}, alpha_TPP "
+                 f"{math.degrees(self.alpha_tpp[j]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
+        try:
+            a = np.ascontiguousarray(ds[i, j, k], dtype="<f4")
+        except (OSError, ValueError) as exc:
+            return None, f"cannot read {where} ({exc}); the file is damaged: {REBUILD}"
+        if self._point_crc is not None:
+            want = self._point_crc[(kind, source, metric)][flat]
+            got = zlib.crc32(a)
+            if got != want:
+                return None, (f"{where} does not match its checksum (crc32 {got:08x} read, {want:08x} stored); the "
+                              f"file is damaged or was changed after the build: {REBUILD}")
+        if self._status_flat[flat] == STATUS_OK:
+            what = "mean squares >= 0 Pa^2" if kind == "harmonics" else "levels"
+            bad = ~np.isfinite(a)
+            if kind == "harmonics" and not bad.any():
+                bad = a < 0
+            if bad.any():
+                pos = tuple(int(x) for x in np.argwhere(bad)[0])
+                return None, (f"{where}, an ok point (status 1), holds {float(a[pos])!r} at {list(pos)}; expected "
+                              f"finite {what}: {REBUILD}")
+        return a, None
+
+    def verify(self) -> dict:
+        """Read and check every grid point's sphere of every dataset (levels and harmonics, every source): its
+        CRC-32 and, at ok points, its values (the header was verified at open). Bypasses the cache.
+
+        Returns ``{"points", "datasets", "spheres", "seconds"}``; raises :class:`TableError` naming the bad
+        datasets and points (the first three, and how many), or for a version-1 table (nothing to verify
+        against).
+        """
+        name = str(self.path)
+        if not self.checksums:
+            raise TableError(f"table {name!r}: format_version 1 carries no checksums, so its data cannot be "
+                             f"verified; expected format_version {FORMAT_VERSION}: {REBUILD}")
+        t0 = time.perf_counter()
+        n_points = len(self._status_flat)
+        problems = []
+        for kind, s, m in self._ds:
+            for flat in range(n_points):
+                _, problem = self._read_point(kind, s, m, flat)
+                if problem:
+                    problems.append(problem.removesuffix(f": {REBUILD}"))
+        n = n_points * len(self._ds)
+        if problems:
+            more = f"; and {len(problems) - 3} more" if len(problems) > 3 else ""
+            raise TableError(f"table {name!r}: {len(problems)} of {n} point spheres are bad: "
+                             f"{'; '.join(problems[:3])}{more}; {REBUILD}")
+        return {"points": n_points, "datasets": len(self._ds), "spheres": n,
+                "seconds": round(time.perf_counter() - t0, 3)}  # fmt: skip
 
     def preload(self, *, source: str = "total", metrics=("bvispl_db",), max_bytes: int | None = None) -> dict:
         """Read every good grid point's harmonics (and the levels of ``metrics``) of ``source`` into the point
@@ -763,7 +964,11 @@ class Table:
         return self._lookup(w, vals)
 
 
-def open_table(path, cache_bytes: int = DEFAULT_CACHE_BYTES) -> Table:
+def open_table(path, cache_bytes: int = DEFAULT_CACHE_BYTES, *, require_checksums: bool = False) -> Table:
     """Open and validate a Q-SAM table (see :class:`Table`); raises :class:`tablegen.errors.TableError` with
-    one line naming the file and the problem when it cannot be used."""
-    return Table(path, cache_bytes)
+    one line naming the file and the problem when it cannot be used.
+
+    A version-2 table's checksums are verified (the header here, each point when first read). A version-1
+    table (no checksums) is opened with a :class:`TableWarning`, or refused when ``require_checksums``.
+    """
+    return Table(path, cache_bytes, require_checksums=require_checksums)

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -76,8 +77,15 @@ def datasets(path) -> dict:
     return out
 
 
+def _digests_but_the_time(attr) -> dict:
+    d = json.loads(attr)
+    d["digests"].pop("/@created_utc")
+    return d
+
+
 def assert_same_tables(a, b):
-    """Every dataset bit-identical (NaN where NaN) and every attribute equal but the creation time."""
+    """Every dataset bit-identical (NaN where NaN) and every attribute equal but the creation time (and its
+    checksum, in checksums_json)."""
     da, db = datasets(a), datasets(b)
     assert da.keys() == db.keys()
     for k in da:
@@ -86,7 +94,9 @@ def assert_same_tables(a, b):
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
         assert set(fa.attrs) == set(fb.attrs)
         for k in fa.attrs:
-            if k != "created_utc":
+            if k == "checksums_json":
+                assert _digests_but_the_time(fa.attrs[k]) == _digests_but_the_time(fb.attrs[k])
+            elif k != "created_utc":
                 assert np.array_equal(fa.attrs[k], fb.attrs[k]), k
 
 
@@ -101,7 +111,7 @@ def tiny(tmp_path_factory):
 
 
 def test_table_layout_round_trip(tiny, bell):
-    """Every axis, attribute and dataset of the table as docs/table-format.md (format version 1) says, and one
+    """Every axis, attribute and dataset of the table as docs/table-format.md (format version 2) says, and one
     point equal to the pipeline's own result computed here (thickness of the column's middle C_T)."""
     from tablegen.atmosphere import isa
     from tablegen.point import PointSettings, table_point, thickness_field
@@ -120,7 +130,7 @@ def test_table_layout_round_trip(tiny, bell):
                              wake=WakeOptions(turns=1, dpsi=math.radians(10), wake_dpsi=math.radians(10)))  # fmt: skip
     with h5py.File(out, "r") as f:
         a = f.attrs
-        assert a["format"] == "qsam-table" and a["format_version"] == 1 and bool(a["complete"]) is True
+        assert a["format"] == "qsam-table" and a["format_version"] == 2 and bool(a["complete"]) is True
         assert a["aircraft_name"] == "Bell 206B-3"
         assert a["aircraft_toml"] == BELL.read_text(encoding="utf-8")
         assert a["aircraft_sha256"] == hashlib.sha256(BELL.read_bytes()).hexdigest()
@@ -174,6 +184,23 @@ def test_table_layout_round_trip(tiny, bell):
             want = ref.levels[src].harmonic_ms.reshape(12, 7, 40).astype(np.float32)
             assert np.array_equal(f[f"harmonics/{src}"][1, 0, 1], want)
         assert st["thrust"][1, 0, 1] == ref.state.thrust and st["theta0"][1, 0, 1] == ref.state.theta0
+        # integrity (docs/table-format.md, "Integrity"): a CRC-32 per point sphere, and of everything else
+        for src in ("total", "thickness", "loading", "bvi"):
+            for key in [f"levels/{src}/{m}" for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")] + [
+                    f"harmonics/{src}"]:  # fmt: skip
+                c = f[f"checksums/{key}"]
+                assert c.shape == (2, 2, 2) and c.dtype == np.uint32
+                data = f[key][...]
+                for ijk in np.ndindex(2, 2, 2):
+                    assert int(c[ijk]) == zlib.crc32(np.ascontiguousarray(data[ijk], dtype="<f4").tobytes()), key
+        rec = json.loads(a["checksums_json"])
+        assert rec["algorithm"] == "crc32"
+        want = {"/@" + k for k in a if k != "checksums_json"}
+        want |= {"/axes/" + n for n in ("mu", "alpha_tpp", "ct", "azimuth", "elevation")}
+        want |= {"/state/" + n for n in (*units, "status", "reason")} | {"/axes/mu@unit", "/levels/total/lf_db@unit"}
+        assert want <= set(rec["digests"]) and not any(k.startswith(("/levels/", "/harmonics/")) and "@" not in k
+                                                       for k in rec["digests"])  # fmt: skip
+        assert rec["digests"]["/axes/mu"] == f"{zlib.crc32(b'<f8(2,)' + ax['mu'][...].astype('<f8').tobytes()):08x}"
         assert st["airspeed"][1, 0, 1] == pytest.approx(0.25 * r.tip_speed / math.cos(alpha))
 
 

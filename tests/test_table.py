@@ -62,9 +62,12 @@ def state_value(k, mu, alpha_rad, ct):
     return (k + 1) * 0.01 + (k + 2) * mu + (k + 3) * 0.1 * alpha_rad + (k + 4) * 10.0 * ct
 
 
-def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, settings=None, failed=(FAILED,)):
-    """A complete version-1 table in the layout of docs/table-format.md."""
+def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, settings=None, failed=(FAILED,),
+                version=2, edit=None):
+    """A complete table in the layout of docs/table-format.md: version 2 (with its checksums, computed with the
+    reader's own functions) or version 1 (without). ``edit(f)`` changes the data before the checksums."""
     from tablegen.point import PointSettings
+    from tablegen.table import header_digests, point_checksum
 
     toml = DEFAULT_AIRCRAFT.read_text(encoding="utf-8") if aircraft_toml is None else aircraft_toml
     settings = PointSettings() if settings is None else settings
@@ -73,7 +76,7 @@ def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, s
     with h5py.File(path, "w") as f:
         a = f.attrs
         a["format"] = "qsam-table"
-        a["format_version"] = 1
+        a["format_version"] = version
         a["complete"] = True
         a["created_utc"] = "2024-01-01T00:00:00Z"
         a["code_version"] = "0.1.0"
@@ -125,6 +128,16 @@ def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, s
             reason[ijk] = "trim: no converged solution (synthetic failure)"
         f.create_dataset("state/status", data=status)
         f.create_dataset("state/reason", data=reason, dtype=h5py.string_dtype("utf-8"))
+        if edit is not None:
+            edit(f)
+        if version >= 2:
+            for key in [f"levels/{s}/{m}" for s in sources for m in metrics] + [f"harmonics/{s}" for s in sources]:
+                data = f[key][...]
+                crc = np.zeros(shape3, np.uint32)
+                for ijk in np.ndindex(shape3):
+                    crc[ijk] = point_checksum(data[ijk])
+                f.create_dataset(f"checksums/{key}", data=crc)
+            a["checksums_json"] = json.dumps({"algorithm": "crc32", "digests": header_digests(f)})
     return path
 
 
@@ -304,9 +317,10 @@ def test_cache_stays_bounded(table_file):
 def _bad_files(table_file, tmp):
     """(name, path, part of the expected message)."""
     out = []
-    p = tmp / "version2.h5"
-    out.append(("version", variant(table_file, p, lambda f: f.attrs.__setitem__("format_version", 2)),
-                "format_version 2 is not supported; this reader supports format_version 1"))
+    p = tmp / "version3.h5"
+    out.append(("version", variant(table_file, p, lambda f: f.attrs.__setitem__("format_version", 3)),
+                "format_version 3 is not supported; this reader supports format_version 2 (and 1, without "
+                "checksums)"))
     out.append(("complete False", variant(table_file, tmp / "incomplete.h5",
                                           lambda f: f.attrs.__setitem__("complete", False)), "incomplete"))
     out.append(("complete missing", variant(table_file, tmp / "nocomplete.h5",
@@ -469,11 +483,13 @@ def test_failed_state_is_refused_by_the_sphere_plot(table_file, tmp_path, capsys
 def test_silent_directions_are_floored_at_0_db(tmp_path):
     """A hovering rotor radiates no harmonics on its axis (about -180 dB at the poles): read back at 0 dB, so
     that interpolation in dB toward such a node stays bounded (docs/table-format.md, "Reading a table")."""
-    path = write_table(tmp_path / "silent.h5")
-    with h5py.File(path, "r+") as f:
+
+    def silent(f):
         lv = f["levels/total/oaspl_db"][0, 1, 1]
         lv[:, -1] = -180.0
         f["levels/total/oaspl_db"][0, 1, 1] = lv
+
+    path = write_table(tmp_path / "silent.h5", edit=silent)
     with open_table(path, cache_bytes=0) as t:
         got = t.point(0, 1, 1, metric="oaspl_db")
         assert np.all(got[:, -1] == 0.0) and np.all(got[:, :-1] > 50.0)

@@ -33,7 +33,8 @@ def register(sub) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the points on this Dask distributed scheduler instead (extra 'cluster')")  # fmt: skip
     p.add_argument("--force", action="store_true",
-                   help="overwrite an existing output and discard an unfinished build's work folder")  # fmt: skip
+                   help="overwrite an existing output and discard an unfinished build's work folder (refused "
+                   "while another build runs on it)")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
@@ -64,7 +65,8 @@ def run(args) -> int:
     cpu = f", CPU {s.cpu_s:.1f} s" if s.cpu_s is not None else ""
     print(f"tablegen build: wrote {s.out} ({_size(s.file_bytes)}): grid {s.grid_name}, {n_mu} x {n_al} x {n_ct} "
           f"points (mu, alpha_TPP, C_T) on {s.n_directions[0]} x {s.n_directions[1]} directions")
-    print(f"  points: {s.points_ok} ok, {s.points_failed} failed; units: {s.units_computed} computed, "
+    again = f" ({s.units_damaged} of them again: damaged or misplaced files)" if s.units_damaged else ""
+    print(f"  points: {s.points_ok} ok, {s.points_failed} failed; units: {s.units_computed} computed{again}, "
           f"{s.units_reused} reused, on {s.executor}; wall {s.wall_s:.1f} s{cpu}, HDF5 assembly "
           f"{s.assemble_s:.1f} s")
     for f in s.failures[:5]:

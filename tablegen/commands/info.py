@@ -4,15 +4,21 @@ Axes (count, range, unit), status counts (ok / failed, with the first few failur
 (aircraft, grid, point settings, reference radius, atmosphere, code version, creation time) and the file
 size. Human text by default; ``--json`` prints one object with stable keys (``file``, ``file_size_bytes``,
 ``format``, ``format_version``, ``complete``, ``axes``, ``sources``, ``metrics``, ``n_harmonics``,
-``status``, ``provenance``). A file that is not a complete version-1 table is refused with one line (exit 2).
+``status``, ``provenance``, ``checksums``). A file that is not a complete table is refused with one line
+(exit 2). ``--verify`` also reads every grid point of every dataset and checks it against its checksum and,
+at an ok point, its values (finite, mean squares >= 0); it exits 2 with one line naming the bad datasets and
+points, and refuses a version-1 table (no checksums to verify against). With ``--json`` the result is the
+key ``verify``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
+import warnings
 
-from tablegen.table import AXES, open_table
+from tablegen.table import AXES, TableWarning, open_table
 
 #: Failed points listed with their reason.
 N_REASONS = 5
@@ -28,6 +34,9 @@ def register(sub) -> None:
     )
     p.add_argument("file", metavar="FILE", help="the table (.h5), written by tablegen build")
     p.add_argument("--json", action="store_true", help="print one JSON object with stable keys")
+    p.add_argument("--verify", action="store_true",
+                   help="also read every grid point and check it against its checksum and its values; exit 2 "
+                   "naming what is bad")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -57,6 +66,7 @@ def table_info(t) -> dict:
         "n_harmonics": t.n_harmonics,
         "status": t.status_counts(N_REASONS),
         "provenance": prov,
+        "checksums": t.checksums,
     }
 
 
@@ -100,11 +110,25 @@ def _text(info: dict) -> str:
                      f"C_T {f['ct']:.4g}: {f['reason']}")
     if s["failed"] > len(s["failed_first"]):
         lines.append(f"  ... and {s['failed'] - len(s['failed_first'])} more")
+    if not info["checksums"]:
+        lines.append("checksums: none (format version 1): damage to the data cannot be detected; rebuild the table")
+    v = info.get("verify")
+    if v:
+        lines.append(f"verified: {v['spheres']} point spheres ({v['points']} points x {v['datasets']} datasets) "
+                     f"match their checksums and hold valid values ({v['seconds']:.2f} s)")
     return "\n".join(lines)
 
 
 def run(args) -> int:
-    with open_table(args.file) as t:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TableWarning)
+        t = open_table(args.file, require_checksums=args.verify)
+    for w in caught:
+        if issubclass(w.category, TableWarning):
+            print(f"tablegen info: warning: {w.message}", file=sys.stderr)
+    with t:
         info = table_info(t)
+        if args.verify:
+            info["verify"] = t.verify()
     print(json.dumps(info, indent=2) if args.json else _text(info))
     return 0
