@@ -11,7 +11,7 @@ Lifecycle:
    the outputs; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work loop,
    put off while a periodic state is due (:meth:`Daemon._periodic_deferred`). Network receive runs on one
    thread per link; all I/O is at the edges (service/outputs/);
-3. SIGTERM / SIGINT: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
+3. SIGTERM / SIGINT / SIGHUP: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
 Three settings trade CPU time for latency on machines where a thread that slept between two states resumes on
@@ -20,9 +20,15 @@ before its next periodic state is due (:class:`Prewarm`); ``[daemon] cpu_latency
 the CPUs out of deep idle states (service/realtime.py); ``[daemon] busy_poll = true`` keeps the work loop
 polling the ring (zenoh states) instead of sleeping on it (one core at 100 %).
 
-A prediction is never made from stale data: a stale sample publishes status ``stale`` (once per stale period)
-and no prediction; so does the loss of every input for ``[mavlink] stale_after_s``. The first fresh sample
-after that publishes ``ok`` again.
+A prediction is never made from stale data, and ``ok`` is never said of a vehicle the daemon no longer hears: a
+stale sample publishes status ``stale`` (once per stale period) and no prediction; so does ``[mavlink]
+stale_after_s`` of the daemon's clock without a fresh state of the vehicle on any input link. Freshness is
+judged from the vehicle's own state only (a MAVLink state sample built from the vehicle's messages, a zenoh
+state on the state key), never from "some packet arrived": a ground station's heartbeats, another system's
+messages or garbage on the link keep nothing alive. While stale, the ground station gets ``QS_STALE = 1`` and
+no other QS_* value. The first fresh sample after that publishes ``ok`` again. The senders' clocks are judged
+against the daemon's (:class:`service.live.SenderClock`): a far-future stamp is dropped, a restarted clock is
+followed.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import time
 from collections import deque
 
 from service.health import Health, log, set_log_level
-from service.live import LiveState, sample_from_json
+from service.live import LiveState, SenderClock, sample_from_json
 from service.outputs.csv_sink import row
 from service.outputs.ring import Ring
 
@@ -195,8 +201,9 @@ class Daemon:
         self.table = self.pipe = self.live = None
         self.mav_in = self.mav_conn = self.gcs = self.gcs_conn = self.zenoh = self.csv = None
         self.status = "waiting"
-        self.last_input = time.monotonic()
+        self.last_state: dict[str, float] = {}  # link -> the daemon's time of its latest fresh state [monotonic s]
         self.latest = None  # (output dict, sample) of the latest prediction
+        self._zenoh_clock = SenderClock()  # the zenoh state sender's clock
         self._last_zenoh_t = -math.inf
         self.prometheus_port = None
         self.cpu_latency = None  # the PM QoS request of [daemon] cpu_latency_us, while it is held
@@ -213,6 +220,11 @@ class Daemon:
         sys.setswitchinterval(GIL_SWITCH_S)
 
         set_log_level(self.config.health.log_level)
+        from service.outputs.mavlink_link import check_url
+
+        for url in (self.mavlink_url, self.gcs_url):  # a link that cannot work: refused before the table opens
+            if url:
+                check_url(url)
         self.table = open_table(self.table_path, cache_bytes=int(self.config.table_cache_mb * 2**20))
         try:
             self.pipe = Pipeline(self.table, self.config)
@@ -238,6 +250,7 @@ class Daemon:
         # cyclic collector's way, so that its passes over the work loop's short-lived objects stay short
         gc.collect()
         gc.freeze()
+        self.started = True
         log("started", table=str(self.table_path), aircraft=self.table.provenance.get("aircraft_name"),
             observers=list(self.pipe.names), mavlink=self.mavlink_url or None, gcs=self._gcs_desc(),
             zenoh=self.zenoh.keys if self.zenoh else None, prometheus=self.prometheus_port,
@@ -266,10 +279,13 @@ class Daemon:
 
         cfg = self.config
         sysid = cfg.mavlink.system_id or 1
+        if cfg.health.prometheus_port:  # first: a busy port is refused before any link opens
+            self.prometheus_port = self.health.serve_prometheus(cfg.health.prometheus_port)
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
             self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.health, self._handle_direct,
                                                     prewarm=self.prewarm.get("mavlink")).start()
+            self.health.kernel_counters["mavlink"] = self.mav_in.kernel_dropped
         if self.gcs_url:
             self.gcs_conn = mavlink_link.connect(self.gcs_url, sysid)
             self.gcs = mavlink_link.GroundStation(self.gcs_conn)
@@ -283,8 +299,6 @@ class Daemon:
             from service.outputs.csv_sink import CsvSink
 
             self.csv = CsvSink(cfg.csv_path, self.pipe.names, cfg.output_rate_hz)
-        if cfg.health.prometheus_port:
-            self.prometheus_port = self.health.serve_prometheus(cfg.health.prometheus_port)
 
     # ------------------------------------------------------------------ the work loop
     def run(self) -> None:
@@ -307,13 +321,9 @@ class Daemon:
                 items = [item, *self.ring.drain(MAX_BURST - 1)] if item is not None else []
             with self._work_lock:  # one thread at a time (see _handle_direct)
                 if items:
-                    self.last_input = time.monotonic()
                     self._handle_burst(items)
                 now = time.monotonic()
-                if now - self.last_input > m.stale_after_s and self.status != "stale" and self.status != "waiting":
-                    for s in self.live.flush():
-                        self._sample(s, self.last_input_perf, "mavlink")
-                    self._set_status("stale", "no input for %.2f s" % (now - self.last_input))
+                self._check_silence(now)
                 if self._periodic_deferred(now):
                     continue  # the work lock stays free for the state that is due
                 if self.gcs is not None and now >= next_hb:
@@ -336,6 +346,21 @@ class Daemon:
 
     last_input_perf = 0.0
     _deferred_since = None
+    started = False
+
+    def _check_silence(self, now: float) -> None:
+        """Status ``stale`` when no input link gave a fresh state of the vehicle for ``[mavlink] stale_after_s``
+        (work lock held; module docstring). Called by the work loop and after every receive-thread burst, so
+        that a flood of other traffic cannot hold it off."""
+        if self.status != "ok":
+            return
+        last = max(self.last_state.values(), default=-math.inf)
+        if now - last <= self.config.mavlink.stale_after_s:
+            return
+        why = "no fresh state of the vehicle for %.2f s" % (now - last) if last > -math.inf else "no fresh state"
+        for s in self.live.flush():  # the samples still waiting for their inputs, with held values
+            self._sample(s, self.last_input_perf, "mavlink")
+        self._set_status("stale", why)
 
     def _periodic_deferred(self, now: float) -> bool:
         """Whether the work loop's periodic work waits (with ``[daemon] prewarm``): a periodic input's next state
@@ -352,8 +377,8 @@ class Daemon:
         """A receive thread's reads, handled on that thread (service/outputs/mavlink_link.py), under the work
         lock that the work loop holds for everything it does."""
         with self._work_lock:
-            self.last_input = time.monotonic()
             self._handle_burst(items)
+            self._check_silence(time.monotonic())
 
     def _handle_burst(self, items) -> None:
         """The items waiting in the ring, in order: their fresh state samples are predicted together
@@ -379,7 +404,7 @@ class Daemon:
         kind, recv, payload = item
         self.last_input_perf = recv
         if kind == "mavlink":
-            return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg)]
+            return [(s, recv) for msg in self.mav_in.decode(payload) for s in self.live.add_message(msg, recv)]
         try:
             obj = json.loads(payload)
             sample = sample_from_json(obj, aircraft=self.pipe.aircraft)
@@ -387,8 +412,16 @@ class Daemon:
             self.health.reject("bad_state_json")
             log("state_rejected", "debug", error=str(exc)[:200])
             return []
+        verdict = self._zenoh_clock.check(sample.t, recv)
+        if verdict == "restart":  # the sender's clock restarted (or the latest time was a bad stamp)
+            self.health.reject("clock_restart")
+            log("zenoh_clock_restart", "warning", t=sample.t, previous=self._last_zenoh_t)
+            self._last_zenoh_t = -math.inf
+        elif verdict != "ok":
+            self.health.reject(verdict)
+            return []
         if sample.t <= self._last_zenoh_t:
-            self.health.reject("time_backwards")
+            self.health.reject("time_backwards" if sample.t < self._last_zenoh_t else "duplicate_time")
             return []
         self._last_zenoh_t = sample.t
         return [(sample, recv)]
@@ -427,6 +460,7 @@ class Daemon:
         if self.zenoh is not None:
             self.zenoh.put("prediction", json.dumps(pred).encode())
         self.health.predicted(link, time.perf_counter() - recv)
+        self.last_state[link] = time.monotonic()
         self.latest = (out, pred)
         pw = self.prewarm.get(link)
         if pw is not None and payload is not None:
@@ -478,7 +512,9 @@ class Daemon:
     def _publish_status(self) -> None:
         if self.zenoh is not None:
             snap = self.health.snapshot()
-            self.zenoh.put("status", json.dumps({"status": self.status, "health": snap,
+            now = time.monotonic()
+            ages = {k: round(now - t, 3) for k, t in self.last_state.items()}
+            self.zenoh.put("status", json.dumps({"status": self.status, "health": snap, "state_age_s": ages,
                                                  "vehicle": list(self.live.vehicle) if self.live.vehicle else None},
                                                 default=str).encode())  # fmt: skip
 
@@ -544,7 +580,8 @@ class Daemon:
         if self.cpu_latency is not None:
             _closing("cpu_latency", self.cpu_latency.close)
             self.cpu_latency = None
-        log("stopped", seconds=round(time.monotonic() - t0, 3), health=self.health.snapshot())
+        if self.started:  # a refused start-up is its one error line
+            log("stopped", seconds=round(time.monotonic() - t0, 3), health=self.health.snapshot())
 
 
 def _closing(what: str, close) -> None:
@@ -563,7 +600,7 @@ def run_daemon(config, table_path=None, mavlink_url=None, gcs_url=None) -> int:
         log("signal", signal=signal.Signals(signum).name)
         daemon.stop_event.set()
 
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):  # SIGHUP: the terminal closed -- stop cleanly
         old[sig] = signal.signal(sig, stop)
     try:
         daemon.start()

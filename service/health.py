@@ -75,6 +75,7 @@ class Health:
         self.latency_by_link: dict[str, deque] = {}  # link -> its own latency window
         self._server = None
         self.sources: list = []  # Counters of other parts (service/live.py): reason -> n, merged into rejected
+        self.kernel_counters: dict = {}  # link -> a callable giving the kernel's drop count of its socket, or None
 
     def count_in(self, link: str, n: int = 1) -> None:
         with self.lock:
@@ -110,14 +111,27 @@ class Health:
             out.update({k: v for k, v in dict(src).items() if k != "read"})
         return dict(out)
 
+    def kernel_dropped(self) -> dict:
+        """Datagrams the kernel dropped per link before the daemon could read them (where the OS says)."""
+        out = {}
+        for link, count in self.kernel_counters.items():
+            try:
+                n = count()
+            except Exception:  # a closed socket
+                n = None
+            if n is not None:
+                out[link] = n
+        return out
+
     def snapshot(self) -> dict:
         rejected = self.rejected_all()
+        kernel = self.kernel_dropped()
         with self.lock:  # copies only: the percentiles are computed after, not holding up predicted()
             snap = {"uptime_s": round(time.monotonic() - self.started, 3), "messages_in": dict(self.messages_in),
                     "rejected": rejected,
                     "dropped": self.ring.dropped if self.ring is not None else 0, "predictions": self.predictions,
                     "stale_samples": self.stale_samples, "stale_periods": self.stale_periods,
-                    "advisories": self.advisories, "rehearsals": dict(self.rehearsals)}
+                    "advisories": self.advisories, "rehearsals": dict(self.rehearsals), "kernel_dropped": kernel}
             windows = list(self.latency), {k: list(v) for k, v in self.latency_by_link.items()}
         snap["latency"] = self.percentiles(windows[0])
         snap["latency_by_link"] = {k: self.percentiles(v) for k, v in windows[1].items()}
@@ -148,6 +162,11 @@ class Health:
                                         ("qsam_stale_periods", "stale_periods", "times the inputs went stale"),
                                         ("qsam_advisories", "advisories", "advisory changes")):
                     yield CounterMetricFamily(name, text, value=snap[key])
+                c = CounterMetricFamily("qsam_kernel_dropped", "datagrams the kernel dropped (receive buffer full)",
+                                        labels=["link"])
+                for link, n in snap["kernel_dropped"].items():
+                    c.add_metric([link], n)
+                yield c
                 c = CounterMetricFamily("qsam_rehearsals", "pre-warm rehearsals", labels=["link"])
                 for link, n in snap["rehearsals"].items():
                     c.add_metric([link], n)
@@ -163,7 +182,13 @@ class Health:
 
         registry = CollectorRegistry()
         registry.register(_Collector())
-        server, _thread = start_http_server(port, addr="127.0.0.1", registry=registry)
+        try:
+            server, _thread = start_http_server(port, addr="127.0.0.1", registry=registry)
+        except OSError as exc:
+            from tablegen.errors import InputRangeError
+
+            raise InputRangeError(f"[health] prometheus_port = {port}: cannot listen on 127.0.0.1:{port} "
+                                  f"({exc.strerror or exc}); expected a free port, or 0 to leave it off") from None
         self._server = server
         return server.server_address[1]
 

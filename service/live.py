@@ -51,8 +51,14 @@ from service.telemetry.tlog import (
 )
 from tablegen.atmosphere import G0, H_MAX, R_AIR, isa
 
-#: Consecutive timed records behind the clock after which a jump back is a reboot, not late packets.
+#: Consecutive timed records behind the clock (or ahead of it, beyond what the receiver's clock allows) after
+#: which the sender's clock is believed: a reboot or a restarted clock, and the state starts afresh.
 REBOOT_AFTER = 16
+#: ... or after this long on the receiver's clock, with at least two such records [s] (a slow sender).
+RESTART_AFTER_S = 0.5
+#: A sender's clock may run ahead of the receiver's clock by this much between two records [s]: the spread of
+#: the link's delivery delay (a radio's buffer, a burst); a record further ahead is a time stamp not believed.
+FORWARD_SLACK_S = 2.0
 #: Samples kept per input stream.
 HISTORY = 256
 #: Trigger times waiting for their inputs at most (the oldest is built with held values beyond).
@@ -69,6 +75,66 @@ class LiveSample:
     inputs: dict
     extra: dict = field(default_factory=dict)
     stale_fields: tuple = ()
+
+
+class SenderClock:
+    """One sender's clock judged against the receiver's (docs/service.md §6, "The sender's clock").
+
+    :meth:`check` gives the verdict on a record's time ``t`` [s, the sender's clock] received at ``wall``
+    [s, the receiver's monotonic clock; None: not known, a log replayed]:
+
+    - ``"ok"``: on the clock (the caller keeps its own per-stream order: a time that does not advance);
+    - ``"late_packet"``: more than :data:`BACK_TOLERANCE_S` behind the latest time;
+    - ``"time_jump"``: ahead of the latest time by more than the receiver's clock advanced since it came plus
+      :data:`FORWARD_SLACK_S` (without ``wall``: more than :data:`FORWARD_JUMP_S`), a time stamp not believed.
+      A link silent for an hour resumes at once: its clock advanced as much as the receiver's;
+    - ``"restart"``: the records keep disagreeing with the clock, all behind or all ahead, for
+      :data:`REBOOT_AFTER` records or for :data:`RESTART_AFTER_S` of the receiver's time (at least two records):
+      the sender rebooted or its clock was reset, or the latest time was itself a bad stamp (one far-future
+      record when nothing came before it). The clock starts afresh at ``t``; the caller starts afresh too.
+
+    A lone bad stamp therefore costs its own record; a real clock change costs at most 16 records or half a
+    second.
+    """
+
+    __slots__ = ("_run", "_run_kind", "latest", "wall")
+
+    def __init__(self):
+        self.latest = -math.inf  # the latest time believed
+        self.wall = None  # the receiver's time when it came
+        self._run: list = []  # receiver times of the records disagreeing with the clock in a row
+        self._run_kind = None
+
+    def check(self, t: float, wall: float | None = None) -> str:
+        if self.latest == -math.inf:
+            self._start(t, wall)
+            return "ok"
+        if t < self.latest - BACK_TOLERANCE_S:
+            kind = "late_packet"
+        else:
+            ahead = t - self.latest
+            allowed = FORWARD_JUMP_S if wall is None or self.wall is None else (wall - self.wall) + FORWARD_SLACK_S
+            kind = "time_jump" if ahead > allowed else None
+        if kind is None:
+            self._run.clear()
+            if t >= self.latest:
+                self.latest, self.wall = t, wall
+            return "ok"
+        if kind != self._run_kind:
+            self._run.clear()
+            self._run_kind = kind
+        self._run.append(wall)
+        r = self._run
+        if len(r) >= REBOOT_AFTER or (len(r) >= 2 and r[0] is not None and wall is not None
+                                      and wall - r[0] >= RESTART_AFTER_S):
+            self._start(t, wall)
+            return "restart"
+        return kind
+
+    def _start(self, t, wall):
+        self.latest, self.wall = t, wall
+        self._run.clear()
+        self._run_kind = None
 
 
 class _Series:
@@ -194,7 +260,7 @@ class LiveState:
         self._last_kind: dict[str, float] = {}
         self._seg_max = -math.inf
         self._carried = math.nan
-        self._back = 0
+        self._sender = SenderClock()
         self._pending: deque = deque()
         self._forced: list = []
         self._last_trigger = -math.inf
@@ -221,8 +287,9 @@ class LiveState:
             self._provisional = src
         return src == self._provisional
 
-    def add_message(self, msg) -> list[LiveSample]:
-        """One decoded pymavlink message in; the state samples it completes out (often none)."""
+    def add_message(self, msg, wall: float | None = None) -> list[LiveSample]:
+        """One decoded pymavlink message in, received at ``wall`` (the receiver's monotonic clock [s]; None
+        when a log is replayed); the state samples it completes out (often none)."""
         if not self.accept_sender(msg):
             self.counters["other_sender"] += 1
             return []
@@ -231,7 +298,7 @@ class LiveState:
             label = label_text(msg.name)
             if label not in CONTROL_NAMES:
                 return []
-            t = self._clock(f"NVF:{label}", msg.time_boot_ms * 1e-3)
+            t = self._clock(f"NVF:{label}", msg.time_boot_ms * 1e-3, wall)
             if t is None:
                 return []
             self._put(f"nvf:{CONTROL_NAMES[label]}", "NAMED_VALUE_FLOAT", t, {"value": float(msg.value)})
@@ -240,7 +307,7 @@ class LiveState:
         if spec is None or name == "HEARTBEAT" or name == "SERVO_OUTPUT_RAW":
             return []
         tfield, scale, names = spec
-        t = self._clock(name, message_time(msg, tfield, scale))
+        t = self._clock(name, message_time(msg, tfield, scale), wall)
         if t is None:
             return []
         self.counters["read"] += 1
@@ -294,35 +361,30 @@ class LiveState:
                 self.counters["forced_sample"] += 1
                 self._forced.append(self._pending.popleft())
 
-    def _clock(self, kind: str, t: float):
-        """The vehicle time of a record, or None when it is dropped (service/telemetry/_common.py rules)."""
+    def _clock(self, kind: str, t: float, wall: float | None = None):
+        """The vehicle time of a record received at ``wall`` (the receiver's monotonic clock, None when
+        replayed), or None when it is dropped (:class:`SenderClock`; a restart of the vehicle's clock starts
+        the live state afresh, counted ``reboot``)."""
         if not math.isfinite(t):
             if not math.isfinite(self._carried):
                 self.counters["no_clock"] += 1
                 return None
             return self._carried
-        if self._seg_max == -math.inf:
-            self._seg_max = t
-        elif t < self._seg_max - BACK_TOLERANCE_S:
-            self._back += 1
-            if self._back < REBOOT_AFTER:
-                self.counters["late_packet"] += 1
-                return None
+        verdict = self._sender.check(t, wall)
+        if verdict == "restart":
             self.counters["reboot"] += 1
-            vehicle = self.vehicle
+            vehicle, sender = self.vehicle, self._sender
             self.reset()
-            self.vehicle = vehicle
-            self._seg_max = t
-        elif t > self._seg_max + FORWARD_JUMP_S:
-            self.counters["time_jump"] += 1
+            self.vehicle, self._sender = vehicle, sender
+        elif verdict != "ok":
+            self.counters[verdict] += 1
             return None
-        self._back = 0
+        self._seg_max = max(self._seg_max, t)
         prev = self._last_kind.get(kind)
         if prev is not None and t <= prev:
             self.counters["time_backwards" if t < prev else "duplicate_time"] += 1
             return None
         self._last_kind[kind] = t
-        self._seg_max = max(self._seg_max, t)
         self._carried = t
         self.clock = self._seg_max
         return t

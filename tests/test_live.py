@@ -222,3 +222,84 @@ def test_the_causal_resampling_rules_on_a_ramp():
     ang = np.array([math.pi - 0.2, math.pi - 0.05])  # heading 171 -> 177 deg: on to 183 deg = -177 deg
     v, _ = _resample(np.array([0.0, 0.1]), ang, np.array([0.2]), timeout=0.3, angle=True, align="extrapolate")
     assert v[0] == pytest.approx(-math.pi + 0.1)
+
+
+def test_the_sender_clock_drops_a_lone_bad_stamp_and_follows_a_real_change():
+    """service.live.SenderClock (docs/service.md §6, "The sender's clock"): a lone far-future or far-past stamp
+    costs its own record; a silence of an hour is no jump (the receiver's clock advanced as much); a clock that
+    restarted is followed after at most REBOOT_AFTER records, or RESTART_AFTER_S of the receiver's time."""
+    from service.live import FORWARD_SLACK_S, REBOOT_AFTER, RESTART_AFTER_S, SenderClock
+
+    c = SenderClock()
+    wall = 50.0
+    verdicts = []
+    for k in range(10):
+        verdicts.append(c.check(100.0 + 0.02 * k, wall + 0.02 * k))
+    assert verdicts == ["ok"] * 10
+    assert c.check(1e12, wall + 0.2) == "time_jump"  # one far-future stamp
+    assert c.check(100.2, wall + 0.2) == "ok"  # the next one on the clock
+    assert c.check(100.2 + FORWARD_SLACK_S + 1.0, wall + 0.21) == "time_jump"  # ahead of the receiver's clock
+    assert c.check(-5.0, wall + 0.22) == "late_packet"  # one far-past stamp
+    assert c.check(100.24, wall + 0.24) == "ok"
+    assert c.check(100.24 + 3600.0, wall + 0.24 + 3600.0) == "ok"  # an hour of silence, both clocks advanced
+
+    # a restart, at 50 Hz: followed at the 16th record (REBOOT_AFTER), or earlier after RESTART_AFTER_S
+    c2 = SenderClock()
+    c2.check(500.0, 0.0)
+    out = [c2.check(0.02 * k, 0.0 + 0.001 * k) for k in range(1, 40)]  # fast: the count decides
+    assert out.index("restart") == REBOOT_AFTER - 1 and out[REBOOT_AFTER:] == ["ok"] * (len(out) - REBOOT_AFTER)
+    c3 = SenderClock()
+    c3.check(500.0, 0.0)
+    out = [c3.check(1.0 * k, 1.0 * k) for k in range(1, 5)]  # 1 Hz: the receiver's time decides
+    assert out[:2] == ["late_packet", "restart"] and RESTART_AFTER_S <= 1.0
+    # a first stamp far in the future (nothing before it to judge it by): the valid ones after it restart
+    c4 = SenderClock()
+    assert c4.check(1e12, 0.0) == "ok"
+    out = [c4.check(10.0 + 0.02 * k, 0.02 * k) for k in range(20)]
+    assert "restart" in out and out.index("restart") < REBOOT_AFTER
+    # replayed (no receiver time): the log rule, a jump forward of more than FORWARD_JUMP_S is not believed
+    from service.telemetry._common import FORWARD_JUMP_S
+
+    c5 = SenderClock()
+    c5.check(0.0)
+    assert c5.check(FORWARD_JUMP_S + 1.0) == "time_jump" and c5.check(10.0) == "ok"
+
+
+def test_live_mavlink_a_far_future_stamp_costs_one_record_and_a_long_silence_nothing(tlog):
+    """The live state with the receiver's clock (the daemon's): an ATTITUDE stamped far ahead is dropped
+    (``time_jump``) and the flight goes on; the same flight resumed after two hours of silence (both clocks
+    advanced) is predicted at once, no reboot."""
+    from service.live import LiveState
+    from service.telemetry.tlog import _mavlink
+
+    msgs = _messages(tlog)
+    mav = _mavlink()
+    enc = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+
+    def feed(live, ms, shift_ms=0, wall0=0.0):
+        """The messages as received live: each at the receiver's time of its own stamp (a perfect link)."""
+        out = []
+        wall = wall0
+        for m in ms:
+            m = mav.MAVLink(None).decode(bytearray(m.pack(enc)))
+            for f, k in (("time_boot_ms", 1), ("time_usec", 1000)):
+                if hasattr(m, f):
+                    setattr(m, f, getattr(m, f) + shift_ms * k)
+                    wall = max(wall, wall0 + getattr(m, f) * 1e-3 / k)
+            out += live.add_message(m, wall)
+        return out
+
+    live = LiveState(align="extrapolate")
+    first = feed(live, msgs[:300])
+    assert first and live.counters["time_jump"] == 0
+    bad = next(m for m in msgs[300:] if m.get_type() == "ATTITUDE")
+    bad = mav.MAVLink(None).decode(bytearray(bad.pack(enc)))
+    bad.time_boot_ms = 2**31  # about 25 days ahead
+    assert live.add_message(bad, 10.0) == []
+    assert live.counters["time_jump"] == 1
+    rest = feed(live, msgs[300:])
+    assert len(rest) > 50 and live.counters["reboot"] == 0
+    # two hours of silence, then the flight goes on (its clock and the receiver's both 7200 s later)
+    again = feed(live, msgs, shift_ms=7_200_000 + 10_000, wall0=0.0)
+    assert len(again) > 200 and live.counters["reboot"] == 0
+    assert not again[-1].stale

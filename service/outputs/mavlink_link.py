@@ -45,17 +45,59 @@ def mavutil():
     return mu
 
 
-def connect(url: str, source_system: int = 1):
-    """A pymavlink connection (one clear line when the string or the device is wrong)."""
+#: Network link kinds of pymavlink connection strings, and whether the port is one the daemon listens on
+#: (0 = any free port is allowed there).
+NET_KINDS = {"udpin": True, "udp": True, "tcpin": True, "udpout": False, "udpbcast": False, "tcp": False,
+             "mcast": False}
+EXPECTED = ("expected a pymavlink connection string such as udpin:127.0.0.1:14550, udpout:HOST:PORT, "
+            "tcp:HOST:PORT or /dev/ttyUSB0,57600")
+
+
+def check_url(url: str) -> None:
+    """Refuse a connection string that cannot work, before anything is opened (one line naming what is wrong):
+    a network link's ``HOST:PORT`` with a port 1-65535 (0 too where the daemon listens); a serial device's
+    ``PATH[,BAUD]`` naming a character device and a positive baud rate."""
     from tablegen.errors import InputRangeError
 
+    kind, sep, rest = url.partition(":")
+    if sep and kind in NET_KINDS:
+        if kind == "mcast" and not rest:
+            return
+        host, sep2, port = rest.rpartition(":")
+        if not sep2 or not host or not port.strip().isdigit():
+            raise InputRangeError(f"MAVLink link {url!r}: {rest!r} is not HOST:PORT; {EXPECTED}")
+        lo = 0 if NET_KINDS[kind] else 1
+        if not lo <= int(port) <= 65535:
+            raise InputRangeError(f"MAVLink link {url!r}: port {int(port)} is outside {lo}-65535; {EXPECTED}")
+        return
+    if url.startswith("/") or url.startswith("COM"):
+        path, _, baud = url.partition(",")
+        if baud and not (baud.strip().isdigit() and int(baud) > 0):
+            raise InputRangeError(f"MAVLink link {url!r}: baud rate {baud!r}; expected a positive integer "
+                                  "such as 57600 or 115200")
+        if not os.path.exists(path):
+            raise InputRangeError(f"MAVLink link {url!r}: serial device {path!r} does not exist; {EXPECTED}")
+        import stat
+
+        if not stat.S_ISCHR(os.stat(path).st_mode):
+            raise InputRangeError(f"MAVLink link {url!r}: {path!r} is not a serial device (not a character "
+                                  "device)")
+
+
+def connect(url: str, source_system: int = 1):
+    """A pymavlink connection (one clear line when the string or the device is wrong, :func:`check_url`)."""
+    from tablegen.errors import InputRangeError
+
+    check_url(url)
     mu = mavutil()
     try:
         conn = mu.mavlink_connection(url, source_system=source_system, source_component=COMPONENT_ID,
                                      dialect="ardupilotmega", robust_parsing=True, autoreconnect=True)
-    except (OSError, ValueError) as exc:
-        raise InputRangeError(f"MAVLink link {url!r}: {exc}; expected a pymavlink connection string such as "
-                              "udpin:127.0.0.1:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyUSB0,57600") from None
+    except ImportError as exc:  # a serial link without pyserial
+        raise InputRangeError(f"MAVLink link {url!r}: {exc}; serial links need pyserial (pip install "
+                              "'qsam[service]')") from None
+    except (OSError, ValueError, OverflowError) as exc:
+        raise InputRangeError(f"MAVLink link {url!r}: {exc}; {EXPECTED}") from None
     return conn
 
 
@@ -155,9 +197,35 @@ class MavlinkInput:
         except (self.mavlink.MAVError, IndexError, ValueError, TypeError, UnicodeDecodeError, struct.error):
             return []
 
+    def kernel_dropped(self) -> int | None:
+        """Datagrams the kernel dropped on this link's UDP socket because its receive buffer was full (Linux:
+        the ``drops`` column of /proc/net/udp for the socket's inode), or None where the OS does not say or
+        the link is not a UDP socket."""
+        return udp_drops(getattr(self.conn, "port", None))
+
     def stop(self):
         self._stop.set()
         self.thread.join(1.0)
+
+
+def udp_drops(sock) -> int | None:
+    """The kernel's drop counter of a UDP socket (:meth:`MavlinkInput.kernel_dropped`)."""
+    import socket
+
+    if not isinstance(sock, socket.socket) or sock.type != socket.SOCK_DGRAM or sock.fileno() < 0:
+        return None
+    inode = str(os.fstat(sock.fileno()).st_ino)
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            with open(table) as f:
+                next(f, None)
+                for line in f:
+                    parts = line.split()
+                    if len(parts) >= 13 and parts[9] == inode:
+                        return int(parts[12])
+        except (OSError, ValueError):
+            continue
+    return None
 
 
 class GroundStation:
