@@ -729,7 +729,7 @@ def _check_manifest(parts: Path, want: dict) -> None:
     path = parts / MANIFEST
     try:
         have = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         raise InputRangeError(f"--out: work folder {str(parts)!r} has no readable {MANIFEST}; expected the parts "
                               "of an unfinished build (rerun with --force to discard the folder)") from None
     if not isinstance(have, dict):

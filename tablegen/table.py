@@ -489,7 +489,7 @@ class Table:
             stored = json.loads(_text(self._f.attrs[CHECKSUMS_ATTR]))
             good = (isinstance(stored, dict) and stored.get("algorithm") == CHECKSUM_ALGORITHM
                     and isinstance(stored.get("digests"), dict))  # fmt: skip
-        except ValueError:
+        except (ValueError, RecursionError):
             good = False
         if not good:
             raise TableError(f"table {name!r}: root attribute {CHECKSUMS_ATTR} is not the checksum record tablegen "
@@ -636,27 +636,30 @@ class Table:
         i, rest = divmod(flat, self._strides[0])
         j, k = divmod(rest, self._strides[1])
         ds = self._ds[(kind, source, metric)]
-        where = (f"{ds.name} at point ({i}, {j}, {k}) (mu {self.mu[i]:.6g}, alpha_TPP "
-                 f"{math.degrees(self.alpha_tpp[j]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
+
+        def where():
+            return (f"{ds.name} at point ({i}, {j}, {k}) (mu {self.mu[i]:.6g}, alpha_TPP "
+                    f"{math.degrees(self.alpha_tpp[j]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
+
         try:
             a = np.ascontiguousarray(ds[i, j, k], dtype="<f4")
         except (OSError, ValueError) as exc:
-            return None, f"cannot read {where} ({exc}); the file is damaged: {REBUILD}"
+            return None, f"cannot read {where()} ({exc}); the file is damaged: {REBUILD}"
         if self._point_crc is not None:
             want = self._point_crc[(kind, source, metric)][flat]
             got = zlib.crc32(a)
             if got != want:
-                return None, (f"{where} does not match its checksum (crc32 {got:08x} read, {want:08x} stored); the "
-                              f"file is damaged or was changed after the build: {REBUILD}")
+                return None, (f"{where()} does not match its checksum (crc32 {got:08x} read, {want:08x} stored); "
+                              f"the file is damaged or was changed after the build: {REBUILD}")
         if self._status_flat[flat] == STATUS_OK:
-            what = "mean squares >= 0 Pa^2" if kind == "harmonics" else "levels"
             bad = ~np.isfinite(a)
             if kind == "harmonics" and not bad.any():
                 bad = a < 0
             if bad.any():
+                what = "mean squares >= 0 Pa^2" if kind == "harmonics" else "levels"
                 pos = tuple(int(x) for x in np.argwhere(bad)[0])
-                return None, (f"{where}, an ok point (status 1), holds {float(a[pos])!r} at {list(pos)}; expected "
-                              f"finite {what}: {REBUILD}")
+                return None, (f"{where()}, an ok point (status 1), holds {float(a[pos])!r} at {list(pos)}; "
+                              f"expected finite {what}: {REBUILD}")
         return a, None
 
     def verify(self) -> dict:

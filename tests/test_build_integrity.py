@@ -65,9 +65,9 @@ def one_line_error(capsys, *argv) -> str:
 
 
 def snapshot(folder: Path) -> dict:
-    """Every entry of a folder: a file's sha256, or "dir"."""
-    return {p.name: ("dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest())
-            for p in sorted(folder.iterdir())}  # fmt: skip
+    """Every entry of a folder: a file's sha256, "dir", or where a symbolic link points."""
+    return {p.name: (f"-> {os.readlink(p)}" if p.is_symlink() else "dir" if p.is_dir()
+                     else hashlib.sha256(p.read_bytes()).hexdigest()) for p in sorted(folder.iterdir())}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -275,6 +275,15 @@ def _replace_by_dir(name):
     return edit
 
 
+def _symlink(p, target):
+    p.unlink()
+    p.symlink_to(target)
+
+
+def _symlink_unit(parts, target):
+    _symlink(sorted(parts.glob("u*.npz"))[0], target)
+
+
 def _unit_as_dir(parts):
     _replace_by_dir(sorted(p.name for p in parts.glob("u*.npz"))[0])(parts)
 
@@ -289,6 +298,11 @@ ODD = {
     "manifest is a JSON string": (_manifest_as("manifest"), "manifest.json holds a string"),
     "manifest is a JSON number": (_manifest_as(17), "manifest.json holds a number"),
     "manifest is null": (_manifest_as(None), "manifest.json holds null"),
+    "manifest nested too deep": (lambda parts: (parts / "manifest.json").write_text("[" * 100_000 + "]" * 100_000),
+                                 "no readable manifest.json"),
+    "a unit file is a device": (lambda parts: _symlink_unit(parts, "/dev/zero"), ".npz is not a regular file"),
+    "manifest is a device": (lambda parts: _symlink(parts / "manifest.json", "/dev/zero"),
+                             "manifest.json is not a regular file"),
     "manifest of odd values": (_manifest_as({"format": ["x"], "shape": {"a": 1}}), "another configuration"),
     "manifest is a directory": (_replace_by_dir("manifest.json"), "manifest.json is a directory"),
     "a unit file is a directory": (_unit_as_dir, ".npz is a directory"),

@@ -186,7 +186,7 @@ def test_bad_input_is_one_line_and_exit_2(flights, replay_table, tmp_path):
     wrong = tmp_path / "v2.h5"
     wrong.write_bytes(Path(replay_table).read_bytes())
     with h5py.File(wrong, "r+") as f:
-        f.attrs["format_version"] = 2
+        f.attrs["format_version"] = 99  # a version no reader supports
     cases.append(([str(tlog), "--table", str(wrong)], "version"))
     other = tmp_path / "other.toml"
     other.write_text(CONFIG.replace('aircraft = "Bell 206B-3"', 'aircraft = "Robinson R44"'))
