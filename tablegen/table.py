@@ -107,7 +107,7 @@ MS_FLOOR = 1e-30
 AXES = ("mu", "alpha_tpp", "ct", "azimuth", "elevation")
 _AXIS_UNITS = {"mu": "1", "alpha_tpp": "rad", "ct": "1", "azimuth": "rad", "elevation": "rad"}
 STATUS_OK, STATUS_FAILED = 1, 2
-#: Root attributes every version-1 table carries (docs/table-format.md).
+#: Root attributes every table carries (version 2 adds checksums_json) (docs/table-format.md).
 REQUIRED_ATTRS = (
     "format", "format_version", "complete", "created_utc", "code_version", "aircraft_name", "aircraft_toml",
     "aircraft_sha256", "grid_name", "grid_toml", "point_settings_json", "reference_radius_m", "density_kg_m3",

@@ -141,6 +141,11 @@ def test_force_is_refused_while_another_process_holds_the_lock_and_nothing_is_de
             line = one_line_error(capsys, "build", "--quiet", "--grid", grid, "--out", out, *extra)
             assert "another build is running" in line and str(parts) in line, line
             assert snapshot(parts) == before and not out.exists()
+        shutil.copy(reference, out)  # an existing output is not touched either
+        kept = out.read_bytes()
+        line = one_line_error(capsys, "build", "--quiet", "--grid", grid, "--out", out, "--force")
+        assert "another build is running" in line, line
+        assert snapshot(parts) == before and out.read_bytes() == kept
     finally:
         holder.stdin.close()
         holder.wait(timeout=30)

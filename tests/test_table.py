@@ -1,5 +1,6 @@
 """The table reader (tablegen.table) and its commands (tablegen info, tablegen plot), on HDF5 files written
-here with h5py in the layout of docs/table-format.md (format version 1), independent of the build.
+here with h5py in the layout of docs/table-format.md (format version 2 with its checksums, or 1), independent
+of the build.
 
 The synthetic table's levels and harmonic log-mean-squares are linear in (mu, alpha_TPP, C_T, azimuth,
 elevation) except at the poles (a pole is one point: the same value at every azimuth, as the build writes
