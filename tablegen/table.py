@@ -364,7 +364,7 @@ class Table:
         except TableError:
             self._f.close()
             raise
-        except (OSError, KeyError, ValueError, TypeError) as exc:
+        except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:  # h5py on damaged metadata
             self._f.close()
             raise TableError(f"table {name!r}: unreadable ({type(exc).__name__}: {exc}); expected a complete "
                              f"{FORMAT} version {FORMAT_VERSION} file") from None
@@ -643,7 +643,7 @@ class Table:
 
         try:
             a = np.ascontiguousarray(ds[i, j, k], dtype="<f4")
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RuntimeError) as exc:
             return None, f"cannot read {where()} ({exc}); the file is damaged: {REBUILD}"
         if self._point_crc is not None:
             want = self._point_crc[(kind, source, metric)][flat]

@@ -496,3 +496,45 @@ def test_a_version_1_table_opens_with_a_warning_and_verify_refuses_it(reference,
         t = open_table(bad)
     with t, pytest.raises(TableError, match=r"/harmonics/total at point \(1, 1, 1\).*an ok point.*-1\.0"):
         t.harmonics(*_state(reference, (1, 1, 1)), 0.0, 0.0)
+
+
+def _content(path) -> dict:
+    out = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda k, o: out.__setitem__(k, o[()]) if hasattr(o, "shape") else None)
+        out["@"] = {k: f.attrs[k] for k in f.attrs}
+    return out
+
+
+def _same(a: dict, b: dict) -> bool:
+    if a.keys() != b.keys() or a["@"].keys() != b["@"].keys():
+        return False
+    if not all(np.array_equal(a["@"][k], b["@"][k]) for k in a["@"]):
+        return False
+    return all(np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f") for k in a if k != "@")
+
+
+def test_single_bit_flips_anywhere_in_a_table_are_refused_or_harmless(reference, tmp_path):
+    """The class: one bit flipped at a random place of the file. Opening and ``Table.verify`` either refuse
+    it with one TableError line, or accept a file whose every dataset and root attribute is unchanged (a bit
+    in unused space or in bookkeeping HDF5 does not rely on). Nothing else is raised."""
+    data = reference.read_bytes()
+    good = _content(reference)
+    rng = np.random.default_rng(2017)
+    path = tmp_path / "flipped.h5"
+    refused = 0
+    for pos, bit in zip(rng.integers(len(data), size=60), rng.integers(8, size=60), strict=True):
+        b = bytearray(data)
+        b[pos] ^= 1 << bit
+        path.write_bytes(bytes(b))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                with open_table(path) as t:
+                    t.verify()
+        except TableError as exc:
+            assert "\n" not in str(exc), (pos, bit)
+            refused += 1
+            continue
+        assert _same(_content(path), good), f"bit {bit} of byte {pos} was accepted with other data"
+    assert refused >= 45, refused
