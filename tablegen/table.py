@@ -354,7 +354,7 @@ class Table:
             raise InputRangeError(f"cache_bytes: {cache_bytes!r}; expected an integer >= 0 [bytes]")
         try:
             self._f = h5py.File(self.path, "r")
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             kind = "truncated or damaged HDF5 file" if h5py.is_hdf5(self.path) else "not an HDF5 file"
             msg = str(exc).split("(", 1)[0].strip().rstrip(",")
             raise TableError(f"table {name!r}: {kind} ({msg}); expected a Q-SAM table written by tablegen "
