@@ -205,6 +205,9 @@ def _param(section: str, key: str, raw: Any, spec: tuple[str, float, float, str]
         raise ConfigError(
             f"{where}: {raw!r} is not of the form {{ value = <number>, unit = \"<unit>\", source = \"...\" }}"
         )
+    extra = sorted(set(raw) - {"value", "unit", "source"})
+    if extra:
+        raise ConfigError(f"{where}: unknown key(s) {extra} (= {raw!r}); a parameter has only value, unit and source")
     value, unit = raw["value"], raw["unit"]
     source = raw.get("source", "")
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):

@@ -58,6 +58,9 @@ def test_units_are_converted_once(bell):
     ("rotor", "n_blades", {"value": 4, "unit": "-", "source": "x"}, r"rotor\.n_blades: 4 - is outside"),
     ("rotor", "lift_slope", {"value": 5.7, "unit": "1/rad"}, r"rotor\.lift_slope\.source"),
     ("rotor", "radius", 5.08, r"rotor\.radius: 5.08 is not of the form"),
+    # a misspelled key inside a parameter is refused, not ignored (issue 17 §6)
+    ("rotor", "radius", {"value": 5.08, "unit": "m", "source": "x", "vlaue": 6.0},
+     r"rotor\.radius: unknown key\(s\) \['vlaue'\]"),
 ])
 def test_bad_config_values_name_the_key_value_and_expectation(section, key, value, match):
     d = raw()
