@@ -71,7 +71,8 @@ class CsvSink:
     written (``/proc``, ``/sys``, read-only), a device that refuses the header (``/dev/full``), and an existing
     file with other columns (so never a table, a configuration or a log). A write that fails later (a disk
     filling up in flight) never stops the daemon: it logs one ``csv_failed`` error naming the file and the
-    reason, the sink stops recording, and ``dropped`` counts the rows it could not record."""
+    reason, the sink stops recording, and ``dropped`` counts the rows it could not record (``rows`` those
+    flushed to the file before; the rows since that flush may be partly in the file, the last one cut)."""
 
     def __init__(self, path, observers, rate_hz: float):
         from tablegen.files import OutputError
@@ -79,8 +80,9 @@ class CsvSink:
         self.path = Path(path)
         self.observers = tuple(observers)
         self.min_dt = 1.0 / rate_hz
-        self.rows = 0
+        self.rows = 0  # rows recorded (at a failure, those since the last flush are moved to dropped)
         self.dropped = 0
+        self._pending = 0  # rows written since the last flush
         self.failed: str | None = None  # why recording stopped
         self._last_t = -math.inf
         head = header(self.observers)
@@ -128,10 +130,11 @@ class CsvSink:
         try:
             self._csv.writerow(values)
         except OSError as exc:
-            self._fail(exc)
             self.dropped += 1
+            self._fail(exc)
             return False
         self.rows += 1
+        self._pending += 1
         return True
 
     def flush(self) -> None:
@@ -139,12 +142,17 @@ class CsvSink:
             return
         try:
             self._fh.flush()
+            self._pending = 0
         except OSError as exc:
             self._fail(exc)
 
     def _fail(self, exc: OSError) -> None:
         from service.health import log
 
+        # the rows since the last flush may be lost (or partly in the file, the last one cut): not counted
+        self.rows -= self._pending
+        self.dropped += self._pending
+        self._pending = 0
         self.failed = exc.strerror or str(exc)
         log("csv_failed", "error", path=str(self.path), reason=self.failed, rows=self.rows,
             message=f"output.csv: cannot write {str(self.path)!r}: {self.failed}; recording stopped")
