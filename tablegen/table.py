@@ -455,14 +455,6 @@ class Table:
         self._status_flat = self.status.ravel().tolist()
         rds = self._dataset(name, "state/reason", n3)
         self.reasons = np.asarray(rds.asstr()[()] if rds.dtype.kind == "O" else rds[()].astype(str), dtype=object)
-        ok = self.status == STATUS_OK
-        for k, v in self.state_arrays.items():
-            # miss_distance is NaN at an ok point where no vortex crosses the blade
-            bad = ok & (np.isinf(v) if k == "miss_distance" else ~np.isfinite(v))
-            if np.any(bad):
-                idx = tuple(int(i) for i in np.argwhere(bad)[0])
-                raise TableError(f"table {name!r}: /state/{k} is {float(v[idx])!r} at point {idx}, an ok point "
-                                 "(status 1); expected a finite value")
         self._point_crc = None
         if self.checksums:
             self._point_crc = {}
@@ -475,6 +467,14 @@ class Table:
                                      "CRC-32 values")
                 self._point_crc[key] = np.asarray(ds[()], dtype=np.uint32).ravel().tolist()
             self._verify_header(name)
+        ok = self.status == STATUS_OK
+        for k, v in self.state_arrays.items():
+            # miss_distance is NaN at an ok point where no vortex crosses the blade
+            bad = ok & (np.isinf(v) if k == "miss_distance" else ~np.isfinite(v))
+            if np.any(bad):
+                idx = tuple(int(i) for i in np.argwhere(bad)[0])
+                raise TableError(f"table {name!r}: /state/{k} is {float(v[idx])!r} at point {idx}, an ok point "
+                                 "(status 1); expected a finite value")
         # precomputed for the per-call path
         self._axes3 = [self.mu.tolist(), self.alpha_tpp.tolist(), self.ct.tolist()]
         self._strides = (n3[1] * n3[2], n3[2], 1)
