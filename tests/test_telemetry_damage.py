@@ -12,7 +12,12 @@ time stamps that moved are counted as dropped.
 
 from __future__ import annotations
 
+import csv
+import os
 import struct
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -197,13 +202,13 @@ def _fix_tlog_checksum(buf: bytearray, pos: int, hdr: int, plen: int, crc_extra:
     struct.pack_into("<H", buf, pos + 8 + hdr + plen, crc.crc)
 
 
-def _corrupt(data: bytes, fields, rng):
-    """``N_CORRUPT`` single-byte changes, each in the time field of a different record; the damaged bytes and
+def _corrupt(data: bytes, fields, rng, n=N_CORRUPT):
+    """``n`` single-byte changes, each in the time field of a different record; the damaged bytes and
     per change ``(record type, intact time [s], damaged time [s], field kind, reach)``: ``reach`` is the span
     of intact times that rest on the damaged stamp (itself; in a log timed by GPS alone, every record between
     the GPS stamps on either side, whose times are interpolated from it)."""
     buf = bytearray(data)
-    picks = rng.choice(len(fields), size=N_CORRUPT, replace=False)
+    picks = rng.choice(len(fields), size=n, replace=False)
     damage = []
     for i in sorted(picks.tolist()):
         off, size, name, t, how = fields[i]
@@ -255,12 +260,12 @@ def _outliers(log):
     return r.get("time_outlier", 0) + r.get("late_packet", 0)
 
 
-FORMATS = {  # log -> (field locator, record types whose time stamps are damaged: None = the streams' sources)
-    "log171.bin": _dataflash_bin_fields,
-    "tradheli_brownout.log": _dataflash_text_fields,
-    "sample.ulg": _ulog_fields,
-    "vtol.tlog": _tlog_fields,
-    "simulated.tlog": _tlog_fields,
+FORMATS = {  # log -> (its time fields' locator, corruptions per damaged copy: the simulated flight lasts 5 s)
+    "log171.bin": (_dataflash_bin_fields, N_CORRUPT),
+    "tradheli_brownout.log": (_dataflash_text_fields, N_CORRUPT),
+    "sample.ulg": (_ulog_fields, N_CORRUPT),
+    "vtol.tlog": (_tlog_fields, N_CORRUPT),
+    "simulated.tlog": (_tlog_fields, 2),
 }
 
 
@@ -270,20 +275,23 @@ def log_file(request, cyclic_climb_tlog):
     return cyclic_climb_tlog if name == "simulated.tlog" else _real(name)
 
 
-def _damaged_copies(path, tmp_path, seed):
-    """The intact log and ``TRIALS`` damaged copies: ``(intact, [(path, damage), ...])``."""
+def _damaged_copies(path, tmp_path, seed, trials=TRIALS, n=None, streams=None):
+    """The intact log and ``trials`` damaged copies of ``n`` corruptions (default per log, :data:`FORMATS`) in
+    the records of the given ``streams`` (default all): ``(intact, [(path, damage), ...])``."""
     from service.telemetry import read_log
 
     intact = read_log(path)
     data = path.read_bytes()
-    locate = FORMATS[path.name if path.name in FORMATS else "simulated.tlog"]
-    types = {s.source for s in intact.streams.values()}
+    locate, n_default = FORMATS[path.name if path.name in FORMATS else "simulated.tlog"]
+    types = {s.source for k, s in intact.streams.items() if streams is None or k in streams}
     fields = [f for f in locate(data, types) if f[4] != "receive"]
-    assert len(fields) > 500, "the test's own parser found the time stamps"
+    if not fields and streams is not None:  # a log timed by GPS alone: its clock is the GPS records
+        fields = locate(data, {s.source for s in intact.streams.values()})
+    assert len(fields) > 200, "the test's own parser found the time stamps"
     rng = np.random.default_rng(seed)
     copies = []
-    for k in range(TRIALS):
-        bad, damage = _corrupt(data, fields, rng)
+    for k in range(trials):
+        bad, damage = _corrupt(data, fields, rng, n or n_default)
         out = tmp_path / f"damaged-{k}{path.suffix}"
         out.write_bytes(bad)
         copies.append((out, damage))
@@ -318,13 +326,103 @@ def test_single_byte_time_stamp_damage_costs_only_the_samples_near_it(log_file, 
     for path, damage in copies:
         log = read_log(path)
         print(path.name, damage, log.counters.by_reason())
-        assert log.counters.n_read >= intact.counters.n_read - N_CORRUPT  # a failed checksum costs its packet
+        assert log.counters.n_read >= intact.counters.n_read - len(damage)  # a failed checksum costs its packet
         _assert_same_away_from_damage(intact, log, [reach for *_, reach in damage])
         # the moved time stamps are dropped and counted as outliers, and nothing else is; a time_usec moved to
         # what reads as a Unix time is no boot time at all and takes the carried clock (service/telemetry/tlog.py)
         counted = _outliers(log) - _outliers(intact)
         big = sum(1 for _, t, m, how, _ in damage if abs(m - t) > COUNTED_BEYOND_S
                   and not (how == "vehicle_usec" and m >= EPOCH_S))
-        assert big <= counted <= N_CORRUPT, (damage, log.counters.by_reason())
+        assert big <= counted <= len(damage), (damage, log.counters.by_reason())
         moved.append(big)
     assert sum(moved) > 0, "some corruption moved a time stamp by more than 2 s (else the test tests nothing)"
+
+
+def _stream_reach(log, source, reach):
+    """``reach`` widened to the intact samples before and after it of the streams made of ``source`` records."""
+    lo, hi = reach
+    for s in log.streams.values():
+        if s.source == source and len(s):
+            before, after = s.t[s.t < reach[0]], s.t[s.t > reach[1]]
+            lo = min(lo, before[-1] if len(before) else lo)
+            hi = max(hi, after[0] if len(after) else hi)
+    return lo, hi
+
+
+def _qsam(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "service.cli", *args], capture_output=True, text=True, cwd=REPO,
+                          timeout=timeout)  # fmt: skip
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.reader(fh))
+
+
+@pytest.mark.parametrize("log_file", list(FORMATS), indirect=True)
+def test_damaged_log_replays_as_the_intact_one_away_from_the_damage(log_file, replay_table, tmp_path):
+    """``qsam replay`` of a log with 5 damaged time stamps writes the intact log's rows, byte for byte, at every
+    time more than 1 s from the damage (state, table point, levels, advisories), and reports the outliers."""
+    n = 1 if log_file.name not in FORMATS else None  # the simulated flight: 5 s
+    # in the attitude records, the state's time base (the other streams' damage is the reader test's)
+    intact_log, [(damaged, damage)] = _damaged_copies(log_file, tmp_path, seed=40, trials=1, n=n,
+                                                      streams=("attitude",))
+    assert any(COUNTED_BEYOND_S < m - t < 3600.0 for _, t, m, *_ in damage), "a stamp moved ahead: the test tests"
+    out = {}
+    for name, path in (("intact", log_file), ("damaged", damaged)):
+        out[name] = tmp_path / f"{name}.csv"
+        p = _qsam("replay", str(path), "--table", str(replay_table), "--out", str(out[name]), "--quiet")
+        assert p.returncode == 0, p.stderr
+        if name == "damaged":
+            assert "time_outlier" in p.stdout or "late_packet" in p.stdout, p.stdout
+    intact, bad = _rows(out["intact"]), _rows(out["damaged"])
+    assert bad[0] == intact[0]
+    # a state sample interpolates its inputs between the samples around it: a damaged sample reaches as far as
+    # its stream's intact neighbours (3 s in vtol.tlog, whose position messages thin out around a late burst)
+    reaches = [_stream_reach(intact_log, name, reach) for name, *_, reach in damage]
+    col = intact[0].index("t_s")
+
+    def away(rows):
+        return [r for r in rows[1:] if _away(np.array([float(r[col])]), reaches)[0]]
+
+    kept = away(intact)
+    assert len(kept) > 0.3 * (len(intact) - 1)
+    assert away(bad) == kept
+
+
+# ---------------------------------------------------------------------------------------------------------
+# log paths that are not (readable, non-empty) regular files
+
+
+def _not_files(tmp_path):
+    """``(path, what the message must say)``: a directory, a FIFO without a writer, /dev/null, an empty file,
+    a missing file and a path through a file."""
+    fifo = tmp_path / "pipe.tlog"
+    os.mkfifo(fifo)
+    (tmp_path / "empty.bin").write_bytes(b"")
+    cases = [(tmp_path, "is a directory"), (fifo, "is a FIFO"), (tmp_path / "empty.bin", "the file is empty"),
+             (tmp_path / "missing.ulg", "no such file"), (tmp_path / "empty.bin" / "x.tlog", "no such file")]
+    if Path("/dev/null").exists():
+        cases.append((Path("/dev/null"), "is a character device"))
+    return cases
+
+
+def test_log_paths_that_are_not_files_are_refused_for_what_they_are(tmp_path):
+    from service.errors import TelemetryError
+    from service.telemetry import read_log
+
+    for path, what in _not_files(tmp_path):
+        with pytest.raises(TelemetryError) as exc:
+            read_log(path)  # a FIFO without a writer must not block the open
+        msg = str(exc.value)
+        assert msg.startswith(f"{path}: {what}") and "\n" not in msg and ".tlog" in msg, msg
+
+
+def test_qsam_replay_of_a_path_that_is_not_a_file_is_one_line_and_exit_2(tmp_path, replay_table):
+    for path, what in _not_files(tmp_path):
+        p = _qsam("replay", str(path), "--table", str(replay_table), "--out", str(tmp_path / "out.csv"),
+                  "--quiet", timeout=60)
+        assert p.returncode == 2, (path, p.stdout, p.stderr)
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and what in lines[0] and "Traceback" not in p.stderr, (path, p.stderr)
+        assert not (tmp_path / "out.csv").exists()

@@ -12,6 +12,8 @@ the open. Formats:
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from service.errors import TelemetryError
@@ -52,6 +54,44 @@ def detect_format(data: bytes, suffix: str = "") -> str | None:
     return None
 
 
+#: What a path that is not a regular file is, by its ``stat`` type.
+NOT_A_FILE = ((stat.S_ISDIR, "is a directory"), (stat.S_ISFIFO, "is a FIFO (named pipe), not a regular file"),
+              (stat.S_ISCHR, "is a character device, not a regular file"),
+              (stat.S_ISBLK, "is a block device, not a regular file"),
+              (stat.S_ISSOCK, "is a socket, not a regular file"))
+
+
+def read_file(path: Path) -> bytes:
+    """The content of the regular file ``path``; anything else is refused with a :class:`TelemetryError` that
+    says what it is (missing, a directory, a FIFO, a device, a socket, unreadable). The file is opened
+    without blocking and checked before it is read, so a FIFO without a writer never hangs the reader."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise TelemetryError(f"{path}: no such file; {EXPECTED}") from None
+    except NotADirectoryError:
+        raise TelemetryError(f"{path}: no such file (a part of the path is not a directory); {EXPECTED}") from None
+    except IsADirectoryError:
+        raise TelemetryError(f"{path}: is a directory; {EXPECTED}") from None
+    except PermissionError:
+        raise TelemetryError(f"{path}: permission denied (the file cannot be read); {EXPECTED}") from None
+    except OSError as exc:
+        raise TelemetryError(f"{path}: cannot be opened ({exc.strerror or exc}); {EXPECTED}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        for test, what in NOT_A_FILE:
+            if test(mode):
+                raise TelemetryError(f"{path}: {what}; {EXPECTED}")
+        if not stat.S_ISREG(mode):
+            raise TelemetryError(f"{path}: not a regular file; {EXPECTED}")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            return fh.read()
+    except OSError as exc:
+        raise TelemetryError(f"{path}: cannot be read ({exc.strerror or exc}); {EXPECTED}") from None
+    finally:
+        os.close(fd)
+
+
 def read_log(path, *, system_id: int | None = None) -> TelemetryLog:
     """Read a recorded telemetry log into SI samples (format by content; see the module docstring).
 
@@ -64,13 +104,12 @@ def read_log(path, *, system_id: int | None = None) -> TelemetryLog:
     Raises
     ------
     TelemetryError
-        The file is missing, empty, of an unknown format, or damaged before any usable record. A file that
-        is damaged further on is read up to and around the damage, which ``log.counters`` counts.
+        The path is missing or not a regular file (:func:`read_file`), the file is empty, of an unknown
+        format, or damaged before any usable record. A file that is damaged further on is read up to and
+        around the damage, which ``log.counters`` counts.
     """
     p = Path(path)
-    if not p.is_file():
-        raise TelemetryError(f"{path}: no such file; {EXPECTED}")
-    data = p.read_bytes()
+    data = read_file(p)
     if not data:
         raise TelemetryError(f"{path}: the file is empty; {EXPECTED}")
     fmt = detect_format(data, p.suffix.lower())
