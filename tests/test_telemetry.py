@@ -365,3 +365,66 @@ def test_state_without_velocity_flags_the_air_data_missing(tmp_path):
     assert st.source("u") == "missing" and st.stale("u").all() and np.isnan(st.u).all()
     assert st.source("density") == "default" and st.density == pytest.approx(1.225, rel=1e-3)
     assert st.source("q") == "measured" and st.source("theta") == "measured"
+
+
+def _attitude_tlog(path, boot_ms):
+    with open(path, "wb") as fh:
+        w = _writer(fh, 1, 1)
+        w.send(1.7e9, w.mav.heartbeat_encode(4, 3, 145, 0, 4))
+        for k, ms in enumerate(boot_ms):
+            w.send(1.7e9 + 0.1 * k, w.mav.attitude_encode(ms, 0.0, 0.001 * k, 0.0, 0.0, 0.0, 0.0))
+
+
+def test_a_lone_time_stamp_jump_is_an_outlier_and_a_confirmed_one_a_clock_change(tmp_path):
+    """docs/service.md, reading logs: a record whose time the following records do not confirm is dropped as
+    ``time_outlier``, never a new time base; a jump they confirm is a gap (kept), or beyond FORWARD_JUMP_S a
+    new segment (nothing dropped)."""
+    from service.telemetry import read_log
+    from service.telemetry._common import FORWARD_JUMP_S
+
+    boot_ms = [1000 + 100 * i for i in range(200)]
+    bad = list(boot_ms)
+    bad[80] += 20_000  # 20 s ahead, once
+    bad[120] += 500  # 0.5 s ahead (within the cross-type tolerance; ahead of its next two ATTITUDEs)
+    _attitude_tlog(tmp_path / "lone.tlog", bad)
+    log = read_log(tmp_path / "lone.tlog")
+    assert log.counters.by_reason() == {"time_outlier": 2, "no_clock": 1}  # no_clock: the first HEARTBEAT
+    att = log.streams["attitude"]
+    expect = np.delete(np.array(boot_ms) * 1e-3, [80, 120])
+    np.testing.assert_array_equal(att.t, expect)
+    np.testing.assert_array_equal(att["pitch"], np.delete(np.float32(0.001 * np.arange(200)), [80, 120]))
+    assert log.segments == [pytest.approx((1.0, 20.9))]
+    # the vehicle stops sending for 10 s: the following records confirm the jump, a gap in one segment
+    _attitude_tlog(tmp_path / "gap.tlog", boot_ms[:100] + [ms + 10_000 for ms in boot_ms[100:]])
+    log = read_log(tmp_path / "gap.tlog")
+    assert log.counters.by_reason() == {"no_clock": 1} and len(log.streams["attitude"]) == 200
+    assert log.segments == [pytest.approx((1.0, 30.9))]
+    # a confirmed jump beyond FORWARD_JUMP_S (the clock set anew): a second segment, one second on
+    jump = int(2 * FORWARD_JUMP_S * 1000)
+    _attitude_tlog(tmp_path / "jump.tlog", boot_ms[:100] + [ms + jump for ms in boot_ms[100:]])
+    log = read_log(tmp_path / "jump.tlog")
+    assert log.counters.by_reason() == {"no_clock": 1} and len(log.streams["attitude"]) == 200
+    (a0, b0), (a1, b1) = log.segments
+    assert (b0 - a0, a1 - b0, b1 - a1) == pytest.approx((9.9, 1.0, 9.9))
+
+
+def test_outlier_rule_on_its_own():
+    """time_outliers: lone jumps either way, of any size, in any position; a reboot and a gap are not."""
+    from service.telemetry._common import time_outliers
+
+    t = np.arange(100) * 0.1
+    kind = np.arange(100) % 3  # three message types interleaved
+    for i in (0, 1, 50, 98, 99):
+        for shift in (-40.0, -2.0, 1.5, 30.0, 1e9):
+            if i == 0 and shift < 0:
+                continue  # nothing before it: a first record behind the next ones is just early
+            bad = t.copy()
+            bad[i] += shift
+            out = time_outliers(bad, kind)
+            assert np.flatnonzero(out).tolist() == [i], (i, shift)
+            assert out[i] == (1 if shift > 0 else 2)
+    reboot = np.concatenate([t, t[:50]])
+    assert not time_outliers(reboot, np.arange(150) % 3).any()
+    gap = np.concatenate([t, t + 100.0])
+    assert not time_outliers(gap, np.arange(200) % 3).any()
+    assert not time_outliers(np.full(5, np.nan), np.zeros(5)).any()
