@@ -1,7 +1,8 @@
 """Benchmark: the table reader (tablegen.table) on a synthetic table of the default grid's size.
 
-Writes a version-1 table (docs/table-format.md) of 9 mu x 25 alpha_TPP x 5 C_T points x 72 x 37 directions
-into a temporary folder (levels of every metric, harmonics of the total), then measures in one process:
+Writes a table of the current format version, checksums included (docs/table-format.md), of 9 mu x 25 alpha_TPP
+x 5 C_T points x 72 x 37 directions into a temporary folder (levels of every metric, harmonics of the total),
+then measures in one process:
 
 - the time to open (and validate) it;
 - one look-up of 1,000 directions at one state with a cold cache (the 8 corner spheres read and
@@ -31,7 +32,16 @@ import h5py
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from tablegen.table import STATE_NAMES, open_table
+from tablegen.table import (
+    CHECKSUM_ALGORITHM,
+    CHECKSUM_GROUP,
+    CHECKSUMS_ATTR,
+    FORMAT_VERSION,
+    STATE_NAMES,
+    header_digests,
+    open_table,
+    point_checksum,
+)
 
 N_MU, N_ALPHA, N_CT = 9, 25, 5
 METRICS = ["oaspl_db", "lf_db", "bvispl_db", "oaspl_dba"]
@@ -59,7 +69,7 @@ def write_table(path: Path, with_harmonics: bool = True) -> None:
     A, E = np.meshgrid(az, el, indexing="ij")
     with h5py.File(path, "w") as f:
         a = f.attrs
-        for k, v in {"format": "qsam-table", "format_version": 1, "complete": True, "created_utc": "bench",
+        for k, v in {"format": "qsam-table", "format_version": FORMAT_VERSION, "complete": True, "created_utc": "bench",
                      "code_version": "bench", "aircraft_name": "synthetic", "aircraft_toml": "", "aircraft_sha256": "",
                      "grid_name": "bench-default-size", "grid_toml": "", "point_settings_json": "{}",
                      "reference_radius_m": 101.6, "density_kg_m3": 1.225, "speed_of_sound_m_s": 340.294,
@@ -84,6 +94,9 @@ def write_table(path: Path, with_harmonics: bool = True) -> None:
                         lv[:, 0] = lv[0, 0]
                         lv[:, -1] = lv[0, -1]  # a pole is one point
                         ds[i, j, k] = lv
+            crc = np.array([[[point_checksum(ds[i, j, k]) for k in range(N_CT)] for j in range(N_ALPHA)]
+                            for i in range(N_MU)], np.uint32)  # fmt: skip
+            f.create_dataset(f"{CHECKSUM_GROUP}/levels/total/{m}", data=crc)
         if with_harmonics:
             ds = f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.float32, chunks=(*chunks, 40),
                                   compression="gzip", compression_opts=4, shuffle=True)  # fmt: skip
@@ -94,12 +107,16 @@ def write_table(path: Path, with_harmonics: bool = True) -> None:
                     db = base[..., None] - 10.0 - 0.8 * h
                     ds[i, j] = (4e-10 * 10.0 ** (0.1 * db)).astype(np.float32)
         else:
-            f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.float32, chunks=(*chunks, 40))
+            ds = f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.float32, chunks=(*chunks, 40))
+        crc = np.array([[[point_checksum(ds[i, j, k]) for k in range(N_CT)] for j in range(N_ALPHA)]
+                        for i in range(N_MU)], np.uint32)  # fmt: skip
+        f.create_dataset(f"{CHECKSUM_GROUP}/harmonics/total", data=crc)
         s3 = (N_MU, N_ALPHA, N_CT)
         for name in STATE_NAMES:
             f.create_dataset(f"state/{name}", data=rng.normal(size=s3))
         f.create_dataset("state/status", data=np.ones(s3, np.int8))
         f.create_dataset("state/reason", data=np.full(s3, "", dtype=object), dtype=h5py.string_dtype("utf-8"))
+        f.attrs[CHECKSUMS_ATTR] = json.dumps({"algorithm": CHECKSUM_ALGORITHM, "digests": header_digests(f)})
 
 
 def timed(fn, repeat: int) -> float:
