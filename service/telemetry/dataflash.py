@@ -15,7 +15,9 @@ as ``no_clock``); the log notes say so.
 Damage: bytes that do not form a record are skipped and counted (``junk_bytes``), as are lines of a text
 log that are not records (``junk_lines``), records whose field count does not match their ``FMT``
 (``bad_record``) and an incomplete last record (``truncated``). GPS records before a 3-D fix (``Status <
-3``, or ``Week`` = 0) carry bogus altitudes and are dropped as ``no_gps_fix``.
+3``, or ``Week`` = 0) carry bogus altitudes and are dropped as ``no_gps_fix``. A time stamp (``TimeUS``,
+``TimeMS``, GPS ``T``; the GPS time of week where it is the clock) that disagrees with its neighbours is an
+outlier, dropped and counted as ``time_outlier`` (:func:`service.telemetry._common.time_outliers`).
 """
 
 from __future__ import annotations

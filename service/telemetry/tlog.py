@@ -4,7 +4,9 @@ MAVLink 1 and 2 packets of the ardupilotmega dialect are framed here (so that ju
 and a truncated end are counted, not fatal) and decoded with pymavlink (extra ``service``). Only the
 vehicle's packets are used: by default the most frequent sender of HEARTBEATs that is neither a ground
 station (MAV_TYPE_GCS = 6) nor MAV_AUTOPILOT_INVALID (8); ``system_id`` picks one explicitly. The clock is
-the vehicle's ``time_boot_ms`` / ``time_usec``; the tlog receive times (coarse and bursty) are not used.
+the vehicle's ``time_boot_ms`` / ``time_usec``; the tlog receive times (coarse and bursty) are not used. A
+lone time ahead of its neighbours is a ``time_outlier``, one behind them a ``late_packet`` (the readers' rule,
+:func:`service.telemetry._common.time_outliers`).
 Messages without a vehicle time (VFR_HUD, RPM, WIND) take the time of the vehicle's latest timed message.
 
 Units (MAVLink common and ardupilotmega message definitions): ATTITUDE rad, rad/s; HIGHRES_IMU m/s^2,
