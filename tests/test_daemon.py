@@ -340,11 +340,18 @@ def test_start_up_refuses_a_table_for_another_aircraft_and_prints_the_version(re
 
 
 def test_dockerfile_runs_the_daemon_as_a_non_root_user(tmp_path):
-    """No container engine here: the file's user and entrypoint are checked, and the entrypoint's command line
-    is run as it is written (with a table path that does not exist here: refused in one line, exit 2)."""
+    """The file, checked without a container engine (tests/test_container.py builds and runs the image where
+    podman is): the base defaults to python:3.11-slim, the image's stage (the last) runs as a non-root user, and
+    the entrypoint's command line is run as it is written (with a table path that does not exist here: refused
+    in one line, exit 2)."""
     text = (REPO / "Dockerfile").read_text()
     lines = [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    assert lines[0].startswith("FROM python:3.11-slim")
+    assert lines[0] == "ARG BASE=python:3.11-slim"
+    froms = [i for i, ln in enumerate(lines) if ln.startswith("FROM ")]
+    stages = {lines[i].split()[3] for i in froms if lines[i].split()[2:3] == ["AS"]}
+    assert froms and all(lines[i].split()[1] in ("${BASE}", *stages) for i in froms)  # no other image
+    assert lines[froms[-1]] == "FROM ${BASE}"
+    lines = lines[froms[-1]:]  # the image's stage
     user = [ln.split()[1] for ln in lines if ln.startswith("USER ")]
     assert user and user[-1] not in ("root", "0")
     assert any(ln.startswith("VOLUME") and "/tables" in ln for ln in lines)
