@@ -59,6 +59,9 @@ PY=${PYTHON:-$REPO/.venv/bin/python}
 ENGINE="podman --runtime $RUNTIME --cgroup-manager=cgroupfs"
 ULIMITS="--ulimit nofile=1024:1024 --ulimit nproc=1024:1024"
 
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+
 # 1. the base image: a bookworm minbase root with python3 (3.11) and venv, made once and cached
 if [ -z "$BASE" ]; then
   BASE=$BASE_IMAGE
@@ -104,8 +107,7 @@ say "building $IMAGE on $BASE"
 previous=$($ENGINE image inspect --format '{{.Id}}' "$IMAGE" 2>/dev/null || true)
 # shellcheck disable=SC2086
 $ENGINE build --network=host $ULIMITS "${BUILD_ARGS[@]}" -t "$IMAGE" -f "$REPO/Dockerfile" "$REPO" \
-  >"${TMPDIR:-/tmp}/qsam-container-build.log" 2>&1 \
-  || { tail -30 "${TMPDIR:-/tmp}/qsam-container-build.log" >&2; fail "podman build"; }
+  >"$WORK/build.log" 2>&1 || { tail -30 "$WORK/build.log" >&2; fail "podman build (its last lines above)"; }
 if [ -n "$previous" ] && [ "$previous" != "$($ENGINE image inspect --format '{{.Id}}' "$IMAGE")" ]; then
   $ENGINE rmi "$previous" >/dev/null 2>&1 || true  # the check's previous image, now untagged
 fi
@@ -134,8 +136,6 @@ $ENGINE run --rm --network=none $ULIMITS --entrypoint tablegen "$IMAGE" trim --a
   >/dev/null || fail "tablegen trim in the image (the table builder)"
 
 # 4. the table and the flight (on the host)
-WORK=$(mktemp -d)
-trap 'rm -rf "$WORK"' EXIT
 if [ -z "$TABLE" ]; then
   TABLE=$REPO/tables/bell206b3-quick.h5
   if [ ! -f "$TABLE" ]; then
