@@ -104,6 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from tablegen.errors import one_line_warnings
+
+    one_line_warnings(f"qsam {args.command}")
     try:
         # a standard output that cannot be written: one line, exit 2 (tablegen.files); the daemon writes its
         # log to stderr only, so its stdout is not probed

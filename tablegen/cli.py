@@ -67,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from tablegen.errors import one_line_warnings
+
+    one_line_warnings(f"tablegen {args.command}")
     try:
         with guarded_stdout():  # a standard output that cannot be written: one line, exit 2 (tablegen.files)
             return int(args.func(args) or 0)

@@ -26,3 +26,18 @@ class InputRangeError(UserError, ValueError):
 class TableError(UserError, ValueError):
     """A Q-SAM table file cannot be used: missing, not HDF5, truncated, foreign, another format version,
     incomplete, or with missing or misshapen datasets (the message names the file and what was expected)."""
+
+
+def one_line_warnings(prog: str) -> None:
+    """Show every warning as one line on stderr, ``PROG: warning: MESSAGE`` (the CLIs' ``main``), instead of
+    Python's two lines with the file name and the source line of the code that warned."""
+    import sys
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        try:
+            print(f"{prog}: warning: {message}", file=file or sys.stderr)
+        except (OSError, ValueError):  # stderr closed
+            pass
+
+    warnings.showwarning = show

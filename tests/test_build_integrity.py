@@ -538,3 +538,19 @@ def test_single_bit_flips_anywhere_in_a_table_are_refused_or_harmless(reference,
             continue
         assert _same(_content(path), good), f"bit {bit} of byte {pos} was accepted with other data"
     assert refused >= 45, refused
+
+
+def test_the_clis_show_a_table_warning_as_one_line(reference, tmp_path):
+    """A version-1 table through ``tablegen plot`` (a real subprocess): the TableWarning is one line on stderr,
+    ``tablegen plot: warning: ...`` (tablegen.errors.one_line_warnings), not Python's two-line form."""
+    pytest.importorskip("matplotlib")
+    from tests.conftest import run_cli
+
+    old = as_version_1(copy_of(reference, tmp_path, "v1-plot.h5"))
+    mu, alpha, ct = _state(reference, (0, 0, 0))
+    p = run_cli("plot", str(old), "--mu", f"{mu}", "--alpha-tpp-deg", f"{math.degrees(alpha)}", "--ct", f"{ct}",
+                "-o", str(tmp_path / "sphere.png"))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("tablegen plot: warning: "), p.stderr
+    assert "checksums" in lines[0] and "warnings.warn" not in p.stderr
