@@ -514,6 +514,8 @@ class Daemon:
             snap = self.health.snapshot()
             now = time.monotonic()
             ages = {k: round(now - t, 3) for k, t in self.last_state.items()}
+            if self.csv is not None:  # the recording: a full disk stops it, never the daemon (csv_sink.py)
+                snap["csv"] = {"rows": self.csv.rows, "dropped": self.csv.dropped, "failed": self.csv.failed}
             self.zenoh.put("status", json.dumps({"status": self.status, "health": snap, "state_age_s": ages,
                                                  "vehicle": list(self.live.vehicle) if self.live.vehicle else None},
                                                 default=str).encode())  # fmt: skip
