@@ -426,3 +426,61 @@ def test_qsam_replay_of_a_path_that_is_not_a_file_is_one_line_and_exit_2(tmp_pat
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and what in lines[0] and "Traceback" not in p.stderr, (path, p.stderr)
         assert not (tmp_path / "out.csv").exists()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# a damaged definition costs the records it defines, not the log (no traceback)
+
+
+def _one_byte(data: bytes, marker: bytes, from_end: int, new: bytes) -> bytes:
+    """``data`` with the byte ``from_end`` bytes before the end of ``marker`` replaced by ``new``."""
+    at = data.index(marker) + len(marker) - from_end
+    assert data[at:at + 1] != new
+    return data[:at] + new + data[at + 1:]
+
+
+@pytest.mark.parametrize("name, marker, from_end, new, lost", [
+    # ATT's FMT record: the column "Pitch" renamed "Pxtch"
+    ("log171.bin", b"TimeMS,DesRoll,Roll,DesPitch,Pitch", 4, b"x", ("attitude",)),
+    # GPS's FMT line: "Lng" renamed "Lxg"
+    ("tradheli_brownout.log", b"Status,Time,NSats,HDop,Lat,Lng", 2, b"x", ("global_position",)),
+    # vehicle_attitude's format: "float[4] q" renamed "float[4] z"
+    ("sample.ulg", b"vehicle_attitude:uint64_t timestamp;float rollspeed;float pitchspeed;float yawspeed;float[4] q",
+     1, b"z", ("attitude",)),
+])
+def test_a_damaged_message_definition_costs_only_its_own_streams(name, marker, from_end, new, lost, tmp_path):
+    from service.telemetry import read_log
+
+    path = _real(name)
+    intact = read_log(path)
+    bad = tmp_path / f"fmt{path.suffix}"
+    bad.write_bytes(_one_byte(path.read_bytes(), marker, from_end, new))
+    log = read_log(bad)
+    source = intact.streams[lost[0]].source
+    assert log.counters.dropped[("bad_format", source)] > 0, log.counters.by_reason()
+    assert not set(lost) & set(log.streams)
+    for k, s in intact.streams.items():  # the other messages' streams are whole (or, where the damaged one
+        if s.source != source:           # was preferred, another source stands in: the GPS velocity -> NTUN)
+            np.testing.assert_array_equal(log.streams[k].t, s.t, err_msg=k)
+        elif k not in lost:
+            assert k not in log.streams or log.streams[k].source != source
+
+
+def test_a_ulog_parameter_of_a_damaged_type_is_counted_not_a_traceback(tmp_path):
+    from service.telemetry import read_log
+
+    path = _real("sample.ulg")
+    data = path.read_bytes()
+    # the first parameter message ('P') of type float: its type name damaged ("float" -> "flxat")
+    pos = 16
+    while True:
+        size, typ = struct.unpack_from("<HB", data, pos)
+        if typ == ord("P") and data[pos + 4:pos + 10] == b"float ":
+            break
+        pos += 3 + size
+    at = pos + 4 + 2
+    bad = tmp_path / "param.ulg"
+    bad.write_bytes(data[:at] + b"x" + data[at + 1:])
+    intact, log = read_log(path), read_log(bad)
+    assert log.counters.by_reason().get("bad_parameter", 0) >= 1
+    assert len(log.params) == len(intact.params) - log.counters.by_reason()["bad_parameter"]

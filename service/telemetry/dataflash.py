@@ -14,8 +14,10 @@ as ``no_clock``); the log notes say so.
 
 Damage: bytes that do not form a record are skipped and counted (``junk_bytes``), as are lines of a text
 log that are not records (``junk_lines``), records whose field count does not match their ``FMT``
-(``bad_record``) and an incomplete last record (``truncated``). GPS records before a 3-D fix (``Status <
-3``, or ``Week`` = 0) carry bogus altitudes and are dropped as ``no_gps_fix``. A time stamp (``TimeUS``,
+(``bad_record``), records of a type whose ``FMT`` lacks the columns a stream needs (``bad_format``: a damaged
+``FMT``; another source stands in where there is one) and an incomplete last record (``truncated``). GPS
+records before a 3-D fix (``Status < 3``, or ``Week`` = 0) carry bogus altitudes and are dropped as
+``no_gps_fix``. A time stamp (``TimeUS``,
 ``TimeMS``, GPS ``T``; the GPS time of week where it is the clock) that disagrees with its neighbours is an
 outlier, dropped and counted as ``time_outlier`` (:func:`service.telemetry._common.time_outliers`).
 """
@@ -256,7 +258,12 @@ def read_dataflash(path, data: bytes, *, text: bool) -> TelemetryLog:
     params = {}
     if "PARM" in tables:
         _, c = tables.pop("PARM")
-        params = {_cstr(bytes(k)): float(v) for k, v in zip(c["Name"], c["Value"], strict=True)}
+        if "Name" in c and "Value" in c and c["Name"].dtype.kind == "S" and c["Value"].dtype.kind == "f":
+            params = {_cstr(bytes(k)): float(v) for k, v in zip(c["Name"], c["Value"], strict=True)}
+        else:  # a damaged FMT record of PARM: no names and values
+            counters.drop("bad_format", "PARM", len(next(iter(c.values()), ())))
+    # no stream uses text: a numeric column that a damaged FMT record declares as text is as good as absent
+    tables = {k: (seq, {c: v for c, v in cols.items() if v.dtype.kind != "S"}) for k, (seq, cols) in tables.items()}
     # number the records the streams use 0..m-1, in log order
     allseq = np.sort(np.concatenate([seq for seq, _ in tables.values()])) if tables else np.zeros(0, np.int64)
     tables = {k: (np.searchsorted(allseq, seq), c) for k, (seq, c) in tables.items()}
@@ -306,27 +313,34 @@ def _primary(tb):
 def _streams(tables, counters: Counters) -> dict[str, Stream]:
     s: dict[str, Stream] = {}
 
-    def get(name):
+    def get(name, keys=()):
+        """The primary instance of a message type with the columns ``keys``; None without records, or when
+        its FMT lacks them (a damaged FMT record: its records counted ``bad_format``)."""
         tb = tables.get(name)
-        return _primary(tb) if tb is not None and len(tb[0]) else None
+        if tb is None or not len(tb[0]):
+            return None
+        if not all(k in tb[1] for k in keys):
+            counters.drop("bad_format", name, len(tb[0]))
+            return None
+        return _primary(tb)
 
-    if (tb := get("ATT")) is not None:
+    if (tb := get("ATT", ("Roll", "Pitch", "Yaw"))) is not None:
         t, c = tb
         s["attitude"] = Stream("ATT", t, {"roll": _wrap(np.radians(c["Roll"])), "pitch": np.radians(c["Pitch"]),
                                           "yaw": _wrap(np.radians(c["Yaw"]))})
-    if (tb := get("IMU")) is not None:
+    if (tb := get("IMU", ("AccX", "AccY", "AccZ"))) is not None:
         t, c = tb
         s["accel"] = Stream("IMU", t, {"ax": c["AccX"], "ay": c["AccY"], "az": c["AccZ"]})
-        if "GyrX" in c:
+        if all(k in c for k in ("GyrX", "GyrY", "GyrZ")):
             s["gyro"] = Stream("IMU", t, {"p": c["GyrX"], "q": c["GyrY"], "r": c["GyrZ"]})
     for ekf in ("XKF1", "NKF1", "EKF1"):
-        if (tb := get(ekf)) is not None and "VN" in tb[1]:
+        if "VN" in tables.get(ekf, ((), {}))[1] and (tb := get(ekf, ("VN", "VE", "VD"))) is not None:
             t, c = tb
             s["velocity_ned"] = Stream(ekf, t, {"vn": c["VN"], "ve": c["VE"], "vd": c["VD"]})
-            if "PN" in c:
+            if all(k in c for k in ("PN", "PE", "PD")):
                 s["position_ned"] = Stream(ekf, t, {"n": c["PN"], "e": c["PE"], "d": c["PD"]})
             break
-    if (tb := get("GPS")) is not None:
+    if (tb := get("GPS", ("Status", "Lat", "Lng", "Alt"))) is not None:
         t, c = tb
         fix = c["Status"] >= 3
         week = c.get("Week", c.get("GWk"))
@@ -337,12 +351,13 @@ def _streams(tables, counters: Counters) -> dict[str, Stream]:
         if len(t):
             s["global_position"] = Stream("GPS", t, {"lat": np.radians(c["Lat"]), "lon": np.radians(c["Lng"]),
                                                      "alt": c["Alt"]})
-            if "velocity_ned" not in s:
+            if "velocity_ned" not in s and "Spd" in c and "GCrs" in c:
                 crs = np.radians(c["GCrs"])
                 vd = c["VZ"] if "VZ" in c else np.full(len(t), np.nan)  # ArduPilot logs VZ positive down
                 s["velocity_ned"] = Stream("GPS", t, {"vn": c["Spd"] * np.cos(crs), "ve": c["Spd"] * np.sin(crs),
                                                       "vd": vd})
-    if "velocity_ned" not in s and (tb := get("NTUN")) is not None and "VelX" in tb[1]:
+    if "velocity_ned" not in s and "VelX" in tables.get("NTUN", ((), {}))[1] and \
+            (tb := get("NTUN", ("VelX", "VelY"))) is not None:
         t, c = tb
         s["velocity_ned"] = Stream("NTUN", t, {"vn": c["VelX"] * 0.01, "ve": c["VelY"] * 0.01,
                                                "vd": np.full(len(t), np.nan)})
@@ -355,13 +370,13 @@ def _streams(tables, counters: Counters) -> dict[str, Stream]:
             scale = 1e-3 if max(np.nanmax(np.abs(c["ThrIn"]), initial=0), np.nanmax(np.abs(c["ThrOut"]),
                                                                                      initial=0)) > 1.5 else 1.0
             s["collective"] = Stream("CTUN", t, {"thr_in": c["ThrIn"] * scale, "thr_out": c["ThrOut"] * scale})
-    if (tb := get("BARO")) is not None and "Press" in tb[1]:
+    if "Press" in tables.get("BARO", ((), {}))[1] and (tb := get("BARO", ("Press",))) is not None:
         t, c = tb
         ok = c["Press"] > 0
         counters.drop("invalid_value", "BARO", int((~ok).sum()))
         temp = c["Temp"][ok] + 273.15 if "Temp" in c else np.full(int(ok.sum()), np.nan)
         s["pressure"] = Stream("BARO", t[ok], {"pressure": c["Press"][ok], "temperature": temp})
-    if (tb := get("RPM")) is not None and "rpm1" in tb[1]:
+    if "rpm1" in tables.get("RPM", ((), {}))[1] and (tb := get("RPM", ("rpm1",))) is not None:
         t, c = tb
         ok = c["rpm1"] > 0
         counters.drop("invalid_value", "RPM", int((~ok).sum()))

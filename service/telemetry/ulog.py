@@ -8,7 +8,9 @@ body rates), ``sensor_combined`` (``gyro_rad``, ``accelerometer_m_s2``; in the 2
 ``timestamp`` [us since boot]. A baro altitude without a pressure (2016 layout) is turned back into the
 static pressure it came from by the ISA (PX4 computes it from the pressure with the standard atmosphere).
 
-pyulog reads a damaged file up to the damage and says so (``file_corruption``): counted as ``corrupt``.
+pyulog reads a damaged file up to the damage and says so (``file_corruption``): counted as ``corrupt``. A topic
+whose format lacks the fields a stream needs (a damaged definition) is counted ``bad_format``, a parameter
+whose value is not a number ``bad_parameter``.
 Logged dropouts are counted (``dropout``, one per dropout, their total length in the log notes).
 
 Clock: the topics' samples are put back in the order of their messages in the file (as pyulog accepted
@@ -103,21 +105,34 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
         raise TelemetryError(f"{path}: a PX4 ULog without any of the topics {', '.join(TOPICS[:4])}, ...; expected "
                              "a flight log with the vehicle's attitude and sensors")
     s: dict[str, Stream] = {}
-    if (tb := topics.get("vehicle_attitude")) is not None and "q[0]" in tb[1]:
+
+    def get(name, keys):
+        """The topic's ``(t, columns)`` when it has the fields ``keys``; else None (a damaged format
+        definition: its samples counted ``bad_format``)."""
+        tb = topics.get(name)
+        if tb is None:
+            return None
+        if not all(k in tb[1] for k in keys):
+            counters.drop("bad_format", name, len(tb[0]))
+            return None
+        return tb
+
+    if (tb := get("vehicle_attitude", [f"q[{i}]" for i in range(4)])) is not None:
         t, c = tb
         roll, pitch, yaw = quaternion_to_euler(*(c[f"q[{i}]"].astype(float) for i in range(4)))
         f = {"roll": roll, "pitch": pitch, "yaw": yaw}
-        if "rollspeed" in c:
+        if all(k in c for k in ("rollspeed", "pitchspeed", "yawspeed")):
             f |= {"p": c["rollspeed"].astype(float), "q": c["pitchspeed"].astype(float),
                   "r": c["yawspeed"].astype(float)}
         s["attitude"] = Stream("vehicle_attitude", t, f)
-    if (tb := topics.get("sensor_combined")) is not None:
+    if (tb := get("sensor_combined", [f"{v}[{i}]" for v in ("accelerometer_m_s2", "gyro_rad")
+                                        for i in range(3)])) is not None:
         t, c = tb
         s["accel"] = Stream("sensor_combined", t, {k: c[f"accelerometer_m_s2[{i}]"].astype(float)
                                                    for i, k in enumerate(("ax", "ay", "az"))})
         s["gyro"] = Stream("sensor_combined", t, {k: c[f"gyro_rad[{i}]"].astype(float)
                                                   for i, k in enumerate(("p", "q", "r"))})
-    if (tb := topics.get("vehicle_local_position")) is not None:
+    if (tb := get("vehicle_local_position", ("x", "y", "z", "vx", "vy", "vz"))) is not None:
         t, c = tb
         def valid(key, flag):  # NaN where the estimator flags the value invalid
             v = c[key].astype(float)
@@ -129,7 +144,7 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
             bad = ~np.isfinite(f["vn" if what == "velocity_ned" else "n"])
             counters.drop("invalid_value", f"vehicle_local_position.{what}", int(bad.sum()))
             s[what] = Stream("vehicle_local_position", t, f)
-    if (tb := topics.get("vehicle_global_position")) is not None:
+    if (tb := get("vehicle_global_position", ("lat", "lon", "alt"))) is not None:
         t, c = tb
         s["global_position"] = Stream("vehicle_global_position", t, {
             "lat": np.radians(c["lat"].astype(float)), "lon": np.radians(c["lon"].astype(float)),
@@ -142,7 +157,7 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
         key = next((k for k in ("true_airspeed_m_s", "indicated_airspeed_m_s") if k in c), None)
         if key:
             s["airspeed"] = Stream("airspeed", t, {"airspeed": c[key].astype(float)})
-    if (tb := topics.get("wind_estimate")) is not None and "windspeed_north" in tb[1]:
+    if (tb := get("wind_estimate", ("windspeed_north", "windspeed_east"))) is not None:
         t, c = tb
         s["wind"] = Stream("wind_estimate", t, {"wn": c["windspeed_north"].astype(float),
                                                 "we": c["windspeed_east"].astype(float), "wd": np.zeros(len(t))})
@@ -158,7 +173,12 @@ def read_ulog(path, data: bytes) -> TelemetryLog:
         t, c = tb
         s["servo"] = Stream("actuator_outputs", t, {f"ch{i + 1}": c[f"output[{i}]"].astype(float)
                                                     for i in range(16) if f"output[{i}]" in c})
-    params = {k: float(v) for k, v in ulog.initial_parameters.items()}
+    params = {}
+    for k, v in ulog.initial_parameters.items():
+        try:
+            params[str(k)] = float(v)
+        except (TypeError, ValueError):  # a damaged parameter message: its value is not a number
+            counters.drop("bad_parameter")
     spans = topics.pop(None)
     vehicle = "PX4" + (f" ({ulog.msg_info_dict['ver_hw']})" if "ver_hw" in ulog.msg_info_dict else "")
     return TelemetryLog(str(path), "ulog", vehicle, s, params, spans, counters, notes)
@@ -170,6 +190,10 @@ def _clocked_topics(ulog, counters: Counters, notes: list[str]) -> dict:
     chosen = {}
     for d in ulog.data_list:
         if d.multi_id == 0 and d.name not in chosen:
+            if "timestamp" not in d.data:  # a damaged format definition
+                counters.read[d.name] += len(next(iter(d.data.values()), ()))
+                counters.drop("bad_format", d.name, len(next(iter(d.data.values()), ())))
+                continue
             chosen[d.name] = d
     if not chosen:
         return {}
