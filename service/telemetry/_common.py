@@ -263,7 +263,8 @@ class Clock:
     segments: list[tuple[float, float]]
 
 
-def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = True) -> Clock:
+def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = True,
+                  late_reason: str | None = None) -> Clock:
     """Vehicle clock of records in the log's order: drop outliers and late packets, split at reboots, one timeline.
 
     Parameters
@@ -277,9 +278,12 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
         Dropped records are counted here as ``time_outlier`` (:func:`time_outliers`), ``late_packet``,
         ``time_backwards``, ``duplicate_time`` or ``no_clock``, under ``names[kind]`` when given.
     strict : bool
-        MAVLink streams: two records of one kind with the same time, the second is a duplicate, and a lone
-        record behind the clock is a late packet. Logs written on board (False): a repeated time is kept
-        (their millisecond clock may repeat) and a lone record behind the clock is a time-stamp outlier.
+        Two records of one kind with the same time: the second is a duplicate (MAVLink, ULog) or kept (the
+        dataflash logs' millisecond clock may repeat).
+    late_reason : str, optional
+        The reason a record behind the clock is counted under: ``"late_packet"`` (default with ``strict``:
+        a MAVLink stream, where packets arrive late) or ``"time_outlier"`` (default otherwise; logs written
+        on board have no late packets).
     """
     t = np.asarray(t, dtype=float)
     kind = np.asarray(kind)
@@ -287,10 +291,10 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
     keep = np.zeros(n, bool)
     seg = np.zeros(n, np.int64)
     local = np.full(n, np.nan)
-    reasons = np.zeros(n, np.int8)  # 0 kept, 1 late, 2 backwards, 3 duplicate, 5 no clock, 6 outlier
+    reasons = np.zeros(n, np.int8)  # 0 kept, 1 behind the clock, 2 backwards, 3 duplicate, 5 no clock, 6 outlier
     lone = time_outliers(t, kind)
     reasons[lone == 1] = 6
-    reasons[lone == 2] = 1 if strict else 6
+    reasons[lone == 2] = 1
     timed = np.flatnonzero(np.isfinite(t) & (lone == 0))
     fut = np.full(n, -np.inf)
     fut[timed] = _future_max(t[timed], LOOKAHEAD)
@@ -339,7 +343,8 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
         keep[i] = True
         seg[i] = segment
         local[i] = ti
-    labels = {1: "late_packet", 2: "time_backwards", 3: "duplicate_time", 5: "no_clock", 6: "time_outlier"}
+    late = late_reason or ("late_packet" if strict else "time_outlier")
+    labels = {1: late, 2: "time_backwards", 3: "duplicate_time", 5: "no_clock", 6: "time_outlier"}
     for code, label in labels.items():
         idx = np.flatnonzero(reasons == code)
         if idx.size:

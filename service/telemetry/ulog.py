@@ -219,7 +219,7 @@ def _clocked_topics(ulog, counters: Counters, notes: list[str]) -> dict:
         counters.read[names[k]] += len(pos)
         counters.drop("no_clock", names[k], int(unset[pos].sum()))
     timed = np.flatnonzero(~unset)
-    clock = resolve_clock(t[timed], kind[timed], counters, names, strict=True)
+    clock = resolve_clock(t[timed], kind[timed], counters, names, strict=True, late_reason="time_outlier")
     keep = np.zeros(len(t), bool)
     keep[timed] = clock.keep
     timeline = np.full(len(t), np.nan)
