@@ -115,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"qsam {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT
+        print(f"qsam {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 def _check_output(name: str, path, suffix: str | None = None, inputs=()):
@@ -232,12 +235,25 @@ def run_replay(args) -> int:
 
 
 def run_live(args) -> int:
-    """``qsam run``: the live daemon (service/daemon.py)."""
+    """``qsam run``: the live daemon (service/daemon.py). SIGTERM, SIGINT and SIGHUP are taken from here on: one
+    during the start-up (the imports, the configuration, the table) stops the daemon cleanly once it has
+    started, instead of killing it or printing a traceback."""
+    import signal
+    import threading
+
+    stop, early = threading.Event(), []
+
+    def on_signal(signum, _frame):
+        early.append(signal.Signals(signum).name)
+        stop.set()
+
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, on_signal)
     from service.config import load_service_config
     from service.daemon import run_daemon
 
     config = load_service_config(args.config or _default_config())
-    return run_daemon(config, args.table, args.mavlink, args.gcs)
+    return run_daemon(config, args.table, args.mavlink, args.gcs, stop_event=stop, early_signals=early)
 
 
 def run_demo(args) -> int:

@@ -47,6 +47,7 @@ from service.health import Health, log, set_log_level
 from service.live import LiveState, SenderClock, sample_from_json
 from service.outputs.csv_sink import row
 from service.outputs.ring import Ring
+from tablegen.errors import TableError
 
 #: Input ring size (zenoh states between their receive thread and the work loop).
 RING_SIZE = 4096
@@ -201,6 +202,7 @@ class Daemon:
         self.table = self.pipe = self.live = None
         self.mav_in = self.mav_conn = self.gcs = self.gcs_conn = self.zenoh = self.csv = None
         self.status = "waiting"
+        self._part_failures = {}
         self.last_state: dict[str, float] = {}  # link -> the daemon's time of its latest fresh state [monotonic s]
         self.latest = None  # (output dict, sample) of the latest prediction
         self._zenoh_clock = SenderClock()  # the zenoh state sender's clock
@@ -232,7 +234,9 @@ class Daemon:
             if self.config.table_preload:
                 # every grid point in memory before the first prediction: entering a new grid cell then costs
                 # no file reads (about 1 ms per point otherwise)
-                preload = self.table.preload()
+                # (and the OASPL levels the sphere snapshots read): each point's checksum verified once
+                metrics = ("bvispl_db", "oaspl_db") if self.config.zenoh.sphere_rate_hz > 0 else ("bvispl_db",)
+                preload = self.table.preload(metrics=metrics)
         except Exception:
             self.table.close()
             raise
@@ -326,27 +330,43 @@ class Daemon:
                 self._check_silence(now)
                 if self._periodic_deferred(now):
                     continue  # the work lock stays free for the state that is due
+                # the periodic work: one part that fails is logged and counted, never the end of the daemon
                 if self.gcs is not None and now >= next_hb:
                     next_hb = now + 1.0
-                    if self.live.vehicle is not None or self.config.mavlink.system_id or not self.mavlink_url:
-                        if self.live.vehicle is not None:
-                            self.gcs.set_system(self.live.vehicle[0])
-                        self.gcs.heartbeat()
+                    self._guarded("heartbeat", self._send_heartbeat)
                 if self.gcs is not None and now >= next_nvf:
                     next_nvf = now + nvf_dt
-                    self._send_named_values()
+                    self._guarded("named_values", self._send_named_values)
                 if now >= next_status:
                     next_status = now + STATUS_PERIOD_S
-                    self._publish_status()
+                    self._guarded("status", self._publish_status)
                     if self.csv is not None:
-                        self.csv.flush()
+                        self._guarded("csv", self.csv.flush)
                 if self.zenoh is not None and now >= next_sphere:
                     next_sphere = now + sphere_dt
-                    self._publish_sphere()
+                    self._guarded("sphere", self._publish_sphere)
+
+    def _send_heartbeat(self) -> None:
+        if self.live.vehicle is not None or self.config.mavlink.system_id or not self.mavlink_url:
+            if self.live.vehicle is not None:
+                self.gcs.set_system(self.live.vehicle[0])
+            self.gcs.heartbeat()
+
+    def _guarded(self, part: str, work) -> None:
+        """Run one part of the periodic work; an exception is counted (``periodic_failed``) and logged (the
+        first of each part, then every 100th), and the daemon goes on."""
+        try:
+            work()
+        except Exception as exc:
+            self.health.reject("periodic_failed")
+            n = self._part_failures[part] = self._part_failures.get(part, 0) + 1
+            if n == 1 or n % 100 == 0:
+                log("periodic_failed", "error", part=part, error=repr(exc)[:300], failures=n)
 
     last_input_perf = 0.0
     _deferred_since = None
     started = False
+    _part_failures: dict
 
     def _check_silence(self, now: float) -> None:
         """Status ``stale`` when no input link gave a fresh state of the vehicle for ``[mavlink] stale_after_s``
@@ -358,8 +378,12 @@ class Daemon:
         if now - last <= self.config.mavlink.stale_after_s:
             return
         why = "no fresh state of the vehicle for %.2f s" % (now - last) if last > -math.inf else "no fresh state"
-        for s in self.live.flush():  # the samples still waiting for their inputs, with held values
-            self._sample(s, self.last_input_perf, "mavlink")
+        try:
+            for s in self.live.flush():  # the samples still waiting for their inputs, with held values
+                self._sample(s, self.last_input_perf, "mavlink")
+        except Exception as exc:  # whatever the waiting samples do, the status goes stale
+            self.health.reject("internal_error")
+            log("item_failed", "error", error=repr(exc))
         self._set_status("stale", why)
 
     def _periodic_deferred(self, now: float) -> bool:
@@ -436,6 +460,9 @@ class Daemon:
             for sample, recv, link, payload in fresh:
                 try:
                     self._sample(sample, recv, link, payload)
+                except TableError as exc1:  # a damaged point (its checksum): no prediction, the inputs go stale
+                    self.health.reject("table_error")
+                    log("table_point_failed", "error", error=str(exc1)[:300])
                 except Exception as exc1:
                     self.health.reject("internal_error")
                     log("item_failed", "error", error=repr(exc1))
@@ -548,6 +575,8 @@ class Daemon:
         if self.latest is None or self.status != "ok":
             return
         out, _ = self.latest
+        if out["outside_model"] or not all(math.isfinite(out[k]) for k in ("mu", "alpha_tpp", "ct")):
+            return  # no table state to show
         look = self.table.sphere(out["mu"], out["alpha_tpp"], out["ct"], metric="oaspl_db")
         deg = 180.0 / math.pi
         obj = {"t": _num(out["t"], 4), "metric": "oaspl_db", "r_ref_m": self.pipe.r_ref,
@@ -593,9 +622,15 @@ def _closing(what: str, close) -> None:
         log("close_failed", "warning", part=what, error=repr(exc))
 
 
-def run_daemon(config, table_path=None, mavlink_url=None, gcs_url=None) -> int:
-    """``qsam run``: start (checks), loop until SIGTERM / SIGINT, close; returns the exit code."""
+def run_daemon(config, table_path=None, mavlink_url=None, gcs_url=None, stop_event=None,
+               early_signals=()) -> int:
+    """``qsam run``: start (checks), loop until SIGTERM / SIGINT / SIGHUP, close; returns the exit code.
+    ``stop_event`` (set by a signal the caller took before, named in ``early_signals``) stops it too."""
     daemon = Daemon(config, table_path, mavlink_url, gcs_url)
+    if stop_event is not None:
+        daemon.stop_event = stop_event
+    for name in early_signals:
+        log("signal", signal=name, during="start-up")
     old = {}
 
     def stop(signum, _frame):

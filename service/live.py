@@ -25,6 +25,10 @@ sample and the one before), minus gravity, in body axes, as the replay's in its 
 ATTITUDE always carries the body rates and its position messages the vertical speed, so the replay's other
 derived fallbacks (pitch rate, vertical speed from the attitude and altitude histories) are not needed live.
 
+Live (messages given with the receiver's time), an input stream is stale also when its latest sample came longer
+ago than its timeout (plus :data:`WALL_SLACK_S`) on the receiver's clock: a vehicle clock that creeps or stands
+still cannot keep a silent stream fresh.
+
 A sample is ``stale`` when an input a prediction rests on (:data:`service.pipeline.REQUIRED`) is stale or not
 finite; the daemon never predicts from it. Nothing here raises on data: bad messages are counted.
 """
@@ -56,6 +60,12 @@ from tablegen.atmosphere import G0, H_MAX, R_AIR, isa
 REBOOT_AFTER = 16
 #: ... or after this long on the receiver's clock, with at least two such records [s] (a slow sender).
 RESTART_AFTER_S = 0.5
+#: An input stream is also stale when its latest sample came longer ago than its timeout plus this, on the
+#: receiver's clock [s] (a vehicle clock that creeps cannot keep a silent stream fresh).
+WALL_SLACK_S = 0.25
+#: Records of a run that disagrees with the clock count as one running clock while none is more than this behind
+#: the latest of them [s] (the message types of one instant arrive in any order).
+RUN_ORDER_S = 0.5
 #: A sender's clock may run ahead of the receiver's clock by this much between two records [s]: the spread of
 #: the link's delivery delay (a radio's buffer, a burst); a record further ahead is a time stamp not believed.
 FORWARD_SLACK_S = 2.0
@@ -89,20 +99,24 @@ class SenderClock:
       :data:`FORWARD_SLACK_S` (without ``wall``: more than :data:`FORWARD_JUMP_S`), a time stamp not believed.
       A link silent for an hour resumes at once: its clock advanced as much as the receiver's;
     - ``"restart"``: the records keep disagreeing with the clock, all behind or all ahead, for
-      :data:`REBOOT_AFTER` records or for :data:`RESTART_AFTER_S` of the receiver's time (at least two records):
-      the sender rebooted or its clock was reset, or the latest time was itself a bad stamp (one far-future
-      record when nothing came before it). The clock starts afresh at ``t``; the caller starts afresh too.
+      :data:`REBOOT_AFTER` records or for :data:`RESTART_AFTER_S` of the receiver's time (at least two records),
+      and agree with each other as a running clock: none more than :data:`RUN_ORDER_S` behind the latest of
+      them, and the last later than the first. The sender rebooted or its clock was reset, or the latest time
+      was itself a bad stamp (one far-future record when nothing came before it). The clock starts afresh at
+      ``t``; the caller starts afresh too. A clock that runs backwards, stands still or jumps about never
+      confirms itself: its records stay dropped, and the input goes stale.
 
     A lone bad stamp therefore costs its own record; a real clock change costs at most 16 records or half a
     second.
     """
 
-    __slots__ = ("_run", "_run_kind", "latest", "wall")
+    __slots__ = ("_run", "_run_kind", "_run_t", "latest", "wall")
 
     def __init__(self):
         self.latest = -math.inf  # the latest time believed
         self.wall = None  # the receiver's time when it came
         self._run: list = []  # receiver times of the records disagreeing with the clock in a row
+        self._run_t: list = []  # ... and their times
         self._run_kind = None
 
     def check(self, t: float, wall: float | None = None) -> str:
@@ -120,34 +134,41 @@ class SenderClock:
             if t >= self.latest:
                 self.latest, self.wall = t, wall
             return "ok"
-        if kind != self._run_kind:
-            self._run.clear()
+        if kind != self._run_kind or (self._run_t and t < max(self._run_t) - RUN_ORDER_S):
+            self._run.clear()  # a new run: another direction, or out of order with the one so far
+            self._run_t.clear()
             self._run_kind = kind
         self._run.append(wall)
+        self._run_t.append(t)
         r = self._run
-        if len(r) >= REBOOT_AFTER or (len(r) >= 2 and r[0] is not None and wall is not None
-                                      and wall - r[0] >= RESTART_AFTER_S):
+        if (len(r) >= REBOOT_AFTER or (len(r) >= 2 and r[0] is not None and wall is not None
+                                       and wall - r[0] >= RESTART_AFTER_S)) and t > self._run_t[0]:
             self._start(t, wall)
             return "restart"
+        if len(r) > REBOOT_AFTER:  # a long run that does not advance: kept bounded
+            del r[0], self._run_t[0]
         return kind
 
     def _start(self, t, wall):
         self.latest, self.wall = t, wall
         self._run.clear()
+        self._run_t.clear()
         self._run_kind = None
 
 
 class _Series:
     """The latest samples of one input stream: times and SI field values (NaN kept: filtered per field)."""
 
-    __slots__ = ("rows", "source", "t")
+    __slots__ = ("last_wall", "rows", "source", "t")
 
     def __init__(self, source: str):
         self.source = source
         self.t: deque = deque(maxlen=HISTORY)
         self.rows: deque = deque(maxlen=HISTORY)
+        self.last_wall = None  # the receiver's time of the latest sample (None: replayed)
 
-    def add(self, t: float, row: dict) -> None:
+    def add(self, t: float, row: dict, wall: float | None = None) -> None:
+        self.last_wall = wall
         self.t.append(t)
         self.rows.append(row)
 
@@ -250,6 +271,7 @@ class LiveState:
         self.tmo = dict(TIMEOUTS, **(timeouts or {}))
         self.origin_altitude = origin_altitude_m
         self.counters = Counter()  # reason -> count (read, dropped by reason)
+        self._wall = None  # the receiver's time of the message being added (None: replayed)
         self.vehicle: tuple | None = None  # (sysid, compid) locked on the vehicle's heartbeat
         self._provisional: tuple | None = None
         self.reset()
@@ -290,6 +312,7 @@ class LiveState:
     def add_message(self, msg, wall: float | None = None) -> list[LiveSample]:
         """One decoded pymavlink message in, received at ``wall`` (the receiver's monotonic clock [s]; None
         when a log is replayed); the state samples it completes out (often none)."""
+        self._wall = wall
         if not self.accept_sender(msg):
             self.counters["other_sender"] += 1
             return []
@@ -353,7 +376,7 @@ class LiveState:
         s = self.series.get(stream)
         if s is None or s.source != source:
             s = self.series[stream] = _Series(source)
-        s.add(t, row)
+        s.add(t, row, self._wall)
         if stream == self.trigger and t - self._last_trigger >= self.min_dt - 1e-6:
             self._last_trigger = t
             self._pending.append(t)
@@ -431,13 +454,17 @@ class LiveState:
         stale: dict[str, bool] = {}
         nan = math.nan
 
-        align, trigger = self.align, self.trigger
+        align, trigger, wall = self.align, self.trigger, self._wall
 
         def get(stream, name, angle=False):
             s = S.get(stream)
             if s is None:
                 return nan, True
-            return s.at(name, t, tmo.get(stream, 1.0), angle, align, stream != trigger)
+            timeout = tmo.get(stream, 1.0)
+            v, st = s.at(name, t, timeout, angle, align, stream != trigger)
+            if not st and wall is not None and s.last_wall is not None and wall - s.last_wall > timeout + WALL_SLACK_S:
+                st = True  # silent on the receiver's clock, whatever the vehicle's clock says
+            return v, st
 
         phi, s1 = get("attitude", "roll", True)
         theta, s2 = get("attitude", "pitch", True)

@@ -76,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"tablegen {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT (a build resumes where it stopped)
+        print(f"tablegen {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

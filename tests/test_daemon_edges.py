@@ -178,3 +178,52 @@ def test_the_daemons_health_carries_the_kernel_drop_counter(replay_table, tmp_pa
         proc.terminate()
         proc.wait(10)
         err.close()
+
+
+def test_a_damaged_sphere_point_is_refused_at_start_up(replay_table, tmp_path):
+    """With sphere snapshots on, the OASPL levels they read are preloaded (each point's checksum verified) with
+    the harmonics: one changed value there is refused at start-up in one line, not a crash at the first sphere."""
+    import shutil
+
+    h5py = pytest.importorskip("h5py")
+    bad = tmp_path / "damaged.h5"
+    shutil.copy(replay_table, bad)
+    with h5py.File(bad, "r+") as f:
+        ds = f["levels/total/oaspl_db"]
+        v = ds[1, 1, 1]
+        v[3, 3] += 6.0
+        ds[1, 1, 1] = v
+    cfg = _config(tmp_path, "sphere_rate_hz = 2.0\n")  # appended to [zenoh]
+    p = qsam("run", "--config", str(cfg), "--table", str(bad), "--mavlink", "", timeout=60)
+    _one_line(p, "oaspl_db", "checksum")
+
+
+def _caught(pid: int, sig) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (Linux /proc: the SigCgt mask)."""
+    with open(f"/proc/{pid}/status") as f:
+        mask = next(ln for ln in f if ln.startswith("SigCgt:"))
+    return bool(int(mask.split()[1], 16) & (1 << (sig - 1)))
+
+
+def test_a_signal_during_start_up_stops_the_daemon_cleanly(replay_table, tmp_path):
+    """SIGINT / SIGTERM / SIGHUP while the daemon is still starting (the configuration, the table; once
+    ``qsam run`` has its handlers, which SIGTERM's bit in /proc shows): no traceback, no death by the signal;
+    it stops once started, exit 0, and the log names the signal."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        proc, err = _start(replay_table, tmp_path, free_ports(1)[0])
+        try:
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and proc.poll() is None and not _caught(proc.pid, signal.SIGTERM):
+                time.sleep(0.001)
+            proc.send_signal(sig)
+            assert proc.wait(30) == 0, _log(err)
+            err.seek(0)
+            text = err.read()
+            assert "Traceback" not in text, text
+            log = _log(err)
+            assert any(r["event"] == "signal" and r["signal"] == sig.name for r in log), log
+            assert log[-1]["event"] == "stopped"
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            err.close()

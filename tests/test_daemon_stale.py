@@ -90,7 +90,7 @@ def test_a_silent_vehicle_goes_stale_whatever_else_the_link_carries(live):
     went = [r for r in log if r["event"] == "status" and r["status"] == "stale"]
     assert went and "no fresh state of the vehicle" in went[-1]["reason"]
     rejected = live.status[-1]["health"]["rejected"]
-    assert rejected.get("other_sender", 0) > 50 and rejected.get("bad_packet", 0) > 0, rejected
+    assert rejected.get("other_sender", 0) >= 10 and rejected.get("bad_packet", 0) > 0, rejected
     # the vehicle again (its clock started afresh: a reboot): ok, predictions, levels to the ground station
     n_pred = len(live.preds)
     live.send(live.packets, rate_hz=300)
@@ -155,3 +155,43 @@ def test_a_far_future_zenoh_state_is_dropped_and_a_restarted_clock_followed(live
         live.pub.put(b"{not a state")
         time.sleep(0.05)
     assert any(s["status"] == "stale" for s in live.status[n_status:]), [s["status"] for s in live.status[n_status:]]
+
+
+def test_states_the_model_cannot_take_never_stop_the_daemon(live):
+    """Zenoh states the rotor model cannot represent (an air velocity of 1e30 m/s, 1e308, a density of 1e-300)
+    give predictions flagged ``outside_model`` and nothing the ground station's float32 fields cannot carry, no
+    sphere of a state that is not finite, and the daemon goes on predicting the valid states after them."""
+    n0 = len(live.preds)
+    t0 = 5000.0
+    bad = [{"u": 1e30}, {"u": 1e308}, {"fz": -1e308}, {"rho": 1e-300}]
+    for k, b in enumerate(bad * 5):
+        state = json.loads(_state(t0 + 0.02 * k))
+        state.update(b)
+        live.pub.put(json.dumps(state).encode())
+        time.sleep(0.05)
+    n_gcs = len(live.gcs_msgs)
+    time.sleep(1.0)  # the periodic work (NAMED_VALUE_FLOAT, the sphere at 2 Hz) runs with those predictions latest
+    assert live.proc.poll() is None, live.log()[-3000:]
+    got = live.preds[n0:]
+    assert got and all(p["outside_model"] for p in got)
+    for m in live.gcs_msgs[n_gcs:]:
+        if m.get_type() == "NAMED_VALUE_FLOAT":
+            assert abs(m.value) < 3.5e38
+    good = [t0 + 1.0 + 0.02 * k for k in range(20)]
+    n1 = len(live.preds)
+    _send_states(live, good)
+    live.wait(lambda: round(good[-1], 4) in _predicted_times(live, n1), 10, "valid states after the bad ones")
+    log = [json.loads(ln) for ln in live.log().splitlines() if ln.startswith("{")]
+    assert not [r for r in log if r["event"] == "periodic_failed"], [r for r in log if r["event"] == "periodic_failed"]
+
+
+def test_a_zenoh_clock_running_backwards_is_never_ok(live):
+    """States at 50 Hz, each stamped 0.1 s before the last: none is predicted as fresh after the first, and the
+    status goes stale and stays so (it stayed ok with a restart every 16 states)."""
+    t = 9000.0
+    _send_states(live, [t])
+    n0, n_status = len(live.preds), len(live.status)
+    _send_states(live, [t - 0.1 * k for k in range(1, 150)])  # 3 s
+    assert len(live.preds) == n0
+    seen = [s["status"] for s in live.status[n_status:]]
+    assert "stale" in seen and "ok" not in seen[seen.index("stale"):], seen

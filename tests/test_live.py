@@ -303,3 +303,63 @@ def test_live_mavlink_a_far_future_stamp_costs_one_record_and_a_long_silence_not
     again = feed(live, msgs, shift_ms=7_200_000 + 10_000, wall0=0.0)
     assert len(again) > 200 and live.counters["reboot"] == 0
     assert not again[-1].stale
+
+
+def test_a_clock_that_runs_back_or_stands_still_never_confirms_a_restart():
+    """A sender whose stamps keep going back (0.1 s per record), stand still, or jump about is never followed
+    (each record dropped, the input goes stale), while a real restart still is."""
+    import random
+
+    from service.live import REBOOT_AFTER, SenderClock
+
+    c = SenderClock()
+    c.check(100.0, 0.0)
+    back = [c.check(100.0 - 0.1 * k, 0.02 * k) for k in range(1, 400)]  # 8 s at 50 Hz, the clock running back
+    assert "restart" not in back
+    c = SenderClock()
+    c.check(100.0, 0.0)
+    assert "restart" not in [c.check(50.0, 0.02 * k) for k in range(1, 400)]  # standing still, far behind
+    rng = random.Random(3)
+    c = SenderClock()
+    c.check(100.0, 0.0)
+    assert "restart" not in [c.check(rng.uniform(-1e6, 90.0), 0.02 * k) for k in range(1, 400)]  # jumping about
+    c = SenderClock()
+    c.check(100.0, 0.0)
+    out = [c.check(0.02 * k, 0.02 * k) for k in range(1, 40)]  # a real restart, for comparison
+    assert out.index("restart") < REBOOT_AFTER
+
+
+def test_a_silent_stream_goes_stale_on_the_receivers_clock_whatever_the_vehicle_clock_says(tlog):
+    """Live, every other stream silent while only ATTITUDE keeps coming with a vehicle clock that creeps (1 ms per
+    20 ms of the receiver's clock): the samples go stale at the latest once the velocity's timeout (1 s; the
+    accelerometer's 0.5 s first) plus WALL_SLACK_S has passed on the receiver's clock -- on the vehicle's clock
+    alone they would have stayed fresh for 20 s."""
+    from service.live import WALL_SLACK_S, LiveState
+    from service.state import TIMEOUTS
+    from service.telemetry.tlog import _mavlink
+
+    msgs = _messages(tlog)
+    mav = _mavlink()
+    enc = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    live = LiveState(align="extrapolate")
+    wall = 0.0
+    out = []
+    for m in msgs[:400]:
+        t = getattr(m, "time_boot_ms", None)
+        if t is None and hasattr(m, "time_usec"):
+            t = m.time_usec / 1000
+        wall = max(wall, (t or 0.0) * 1e-3)
+        out += live.add_message(m, wall)
+    assert out and not out[-1].stale
+    att = mav.MAVLink(None).decode(bytearray(next(m for m in reversed(msgs[:400]) if m.get_type() == "ATTITUDE")
+                                             .pack(enc)))  # fmt: skip
+    ms0, wall0 = att.time_boot_ms, wall
+    fresh_until = None
+    for k in range(1, 200):  # 4 s of the receiver's clock, 0.2 s of the vehicle's
+        att.time_boot_ms = ms0 + k
+        got = live.add_message(mav.MAVLink(None).decode(bytearray(att.pack(enc))), wall0 + 0.02 * k)
+        got = [s for s in got if not s.stale]
+        if got:
+            fresh_until = 0.02 * k
+    limit = TIMEOUTS["velocity_ned"] + WALL_SLACK_S
+    assert fresh_until is not None and fresh_until <= limit + 0.02, fresh_until

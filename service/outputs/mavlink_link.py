@@ -22,6 +22,7 @@ from service.health import log
 from service.telemetry.tlog import COMPONENT_ID, MAV_AUTOPILOT_INVALID
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
+FLOAT32_MAX = 3.4028234663852886e38
 MAV_STATE_ACTIVE = 4
 MAV_SEVERITY_WARNING, MAV_SEVERITY_NOTICE = 4, 5
 #: NAMED_VALUE_FLOAT names (at most 10 characters) and what they carry (docs/service.md §6).
@@ -69,6 +70,14 @@ def check_url(url: str) -> None:
         lo = 0 if NET_KINDS[kind] else 1
         if not lo <= int(port) <= 65535:
             raise InputRangeError(f"MAVLink link {url!r}: port {int(port)} is outside {lo}-65535; {EXPECTED}")
+        if not NET_KINDS[kind]:  # a peer to send to: its name must resolve now (a listening end binds instead)
+            import socket
+
+            try:
+                socket.getaddrinfo(host, int(port))
+            except (OSError, UnicodeError) as exc:
+                raise InputRangeError(f"MAVLink link {url!r}: host {host!r} cannot be resolved ({exc}); expected "
+                                      "an address or a host name of this network") from None
         return
     if url.startswith("/") or url.startswith("COM"):
         path, _, baud = url.partition(",")
@@ -93,9 +102,9 @@ def connect(url: str, source_system: int = 1):
     try:
         conn = mu.mavlink_connection(url, source_system=source_system, source_component=COMPONENT_ID,
                                      dialect="ardupilotmega", robust_parsing=True, autoreconnect=True)
-    except ImportError as exc:  # a serial link without pyserial
-        raise InputRangeError(f"MAVLink link {url!r}: {exc}; serial links need pyserial (pip install "
-                              "'qsam[service]')") from None
+    except ImportError as exc:  # a link kind whose module is not installed (pyserial: in the [service] extra)
+        raise InputRangeError(f"MAVLink link {url!r}: {exc}; pymavlink needs that module for this kind of link "
+                              "(serial links: pyserial, in pip install 'qsam[service]')") from None
     except (OSError, ValueError, OverflowError) as exc:
         raise InputRangeError(f"MAVLink link {url!r}: {exc}; {EXPECTED}") from None
     return conn
@@ -247,6 +256,8 @@ class GroundStation:
             self.conn.mav.send(msg)
         except OSError as exc:  # no peer yet (udpin before the first packet), link down: try again later
             log("gcs_send_failed", "debug", error=str(exc))
+        except (OverflowError, struct.error) as exc:  # a value the message cannot carry: that message only
+            log("gcs_send_failed", "warning", error=str(exc), message=msg.get_type())
 
     def heartbeat(self) -> None:
         self._send(self.mav.heartbeat_encode(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0,
@@ -254,8 +265,8 @@ class GroundStation:
 
     def named_values(self, values: dict) -> None:
         ms = self._ms()
-        for name, v in values.items():
-            if v is not None and math.isfinite(v):
+        for name, v in values.items():  # a float32 field: a value it cannot hold is not sent
+            if v is not None and math.isfinite(v) and abs(v) <= FLOAT32_MAX:
                 self._send(self.mav.named_value_float_encode(ms, name.encode(), float(v)))
 
     def statustext(self, text: str, raised: bool) -> None:
