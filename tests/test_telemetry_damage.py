@@ -484,3 +484,94 @@ def test_a_ulog_parameter_of_a_damaged_type_is_counted_not_a_traceback(tmp_path)
     intact, log = read_log(path), read_log(bad)
     assert log.counters.by_reason().get("bad_parameter", 0) >= 1
     assert len(log.params) == len(intact.params) - log.counters.by_reason()["bad_parameter"]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# a damaged value or format letter: physically implausible values are dropped and counted, never used
+
+
+def _dataflash_column(data: bytes, name: str, column: str):
+    """``(format letter, offsets)`` of the column ``column`` in every binary dataflash record ``name``, and the
+    offset of that column's letter in the type's FMT record."""
+    fmts = {128: (89, "BBnNZ", ["Type", "Length", "Name", "Format", "Columns"], "FMT", None)}
+    offs, letter, letter_at = [], None, None
+    pos = 0
+    while pos + 3 <= len(data):
+        if data[pos] != 0xA3 or data[pos + 1] != 0x95 or data[pos + 2] not in fmts:
+            pos += 1
+            continue
+        length, fmt, cols, typ, _ = fmts[data[pos + 2]]
+        if data[pos + 2] == 128:
+            text = [data[pos + a:pos + b].split(b"\0")[0].decode() for a, b in ((5, 9), (9, 25), (25, 89))]
+            fmts[data[pos + 3]] = (data[pos + 4], text[1], text[2].split(","), text[0], pos + 9)
+            if text[0] == name:
+                j = text[2].split(",").index(column)
+                letter, letter_at = text[1][j], pos + 9 + j
+        elif typ == name:
+            j = cols.index(column)
+            offs.append(pos + 3 + sum(_DF_SIZES[ch] for ch in fmt[:j]))
+        pos += length
+    return letter, offs, letter_at
+
+
+def test_a_damaged_format_letter_costs_its_stream_counted_bad_format(tmp_path):
+    """ATT's Pitch declared 'h' (int16) instead of 'c' (int16 hundredths): every pitch 100 times too large.
+    The stream is dropped whole and counted, not used; every other stream is the intact one."""
+    from service.telemetry import read_log
+
+    path = _real("log171.bin")
+    data = bytearray(path.read_bytes())
+    letter, _, at = _dataflash_column(bytes(data), "ATT", "Pitch")
+    assert letter == "c"
+    data[at] = ord("h")
+    bad = tmp_path / "letter.bin"
+    bad.write_bytes(bytes(data))
+    intact, log = read_log(path), read_log(bad)
+    assert "attitude" not in log.streams
+    assert log.counters.dropped[("bad_format", "ATT.attitude")] == len(intact.streams["attitude"])
+    assert any("ATT.attitude" in n for n in log.notes)
+    for k, s in intact.streams.items():
+        if k != "attitude":
+            np.testing.assert_array_equal(log.streams[k].t, s.t, err_msg=k)
+
+
+@pytest.mark.parametrize("column, value, stream", [("AccX", 8e36, "accel"), ("AccZ", -1e4, "accel"),
+                                                   ("GyrY", float("inf"), "gyro")])
+def test_an_implausible_value_costs_its_sample_counted(column, value, stream, tmp_path):
+    """One IMU value out of physical bounds (a float32 of 8e36, an acceleration of 1000 g, infinity): that
+    sample is dropped and counted ``implausible_value``; every other sample is the intact one."""
+    from service.telemetry import read_log
+
+    path = _real("log171.bin")
+    data = bytearray(path.read_bytes())
+    letter, offs, _ = _dataflash_column(bytes(data), "IMU", column)
+    assert letter == "f"
+    k = len(offs) // 2
+    struct.pack_into("<f", data, offs[k], value)
+    bad = tmp_path / "value.bin"
+    bad.write_bytes(bytes(data))
+    intact, log = read_log(path), read_log(bad)
+    assert log.counters.dropped[("implausible_value", f"IMU.{stream}")] == 1, log.counters.by_reason()
+    a, b = intact.streams[stream], log.streams[stream]
+    assert len(b) == len(a) - 1
+    keep = np.ones(len(a), bool)
+    keep[np.flatnonzero(np.isin(a.t, np.setdiff1d(a.t, b.t)))] = False
+    assert keep.sum() == len(b)
+    for f in a.fields:
+        np.testing.assert_array_equal(b[f], a[f][keep], err_msg=f)
+
+
+def test_a_log_larger_than_the_limit_is_refused_in_one_line_before_it_is_read(tmp_path):
+    """A (sparse) file one byte over the size limit is refused up front, naming the file, its size and the
+    limit, instead of being read into memory (a MemoryError traceback under a memory limit)."""
+    from service.errors import TelemetryError
+    from service.telemetry import MAX_LOG_BYTES, read_log
+
+    big = tmp_path / "big.bin"
+    with open(big, "wb") as fh:
+        fh.write(b"\xa3\x95\x80")
+        fh.truncate(MAX_LOG_BYTES + 1)
+    with pytest.raises(TelemetryError) as exc:
+        read_log(big)
+    text = str(exc.value)
+    assert "\n" not in text and str(big) in text and str(MAX_LOG_BYTES + 1) in text and str(MAX_LOG_BYTES) in text

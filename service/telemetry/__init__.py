@@ -17,10 +17,12 @@ import stat
 from pathlib import Path
 
 from service.errors import TelemetryError
-from service.telemetry._common import Counters, Stream, TelemetryLog
+from service.telemetry._common import Counters, Stream, TelemetryLog, check_plausible
 
 __all__ = ["Counters", "Stream", "TelemetryError", "TelemetryLog", "detect_format", "read_log"]
 
+#: The largest log read [bytes]: the readers hold the whole file and its decoded records in memory.
+MAX_LOG_BYTES = 2 * 1024**3
 EXPECTED = ("expected a MAVLink telemetry log (.tlog), an ArduPilot dataflash log (.bin binary or .log text) "
             "or a PX4 ULog (.ulg)")
 
@@ -84,6 +86,10 @@ def read_file(path: Path) -> bytes:
                 raise TelemetryError(f"{path}: {what}; {EXPECTED}")
         if not stat.S_ISREG(mode):
             raise TelemetryError(f"{path}: not a regular file; {EXPECTED}")
+        size = os.fstat(fd).st_size
+        if size > MAX_LOG_BYTES:
+            raise TelemetryError(f"{path}: {size} bytes, larger than the {MAX_LOG_BYTES} bytes (2 GiB) a log may "
+                                 "have; split the log")
         with os.fdopen(fd, "rb", closefd=False) as fh:
             return fh.read()
     except OSError as exc:
@@ -104,11 +110,20 @@ def read_log(path, *, system_id: int | None = None) -> TelemetryLog:
     Raises
     ------
     TelemetryError
-        The path is missing or not a regular file (:func:`read_file`), the file is empty, of an unknown
+        The path is missing or not a regular file (:func:`read_file`), larger than :data:`MAX_LOG_BYTES`,
+        too large for the memory left (a MemoryError while reading, as one line), the file is empty, of an unknown
         format, or damaged before any usable record. A file that is damaged further on is read up to and
         around the damage, which ``log.counters`` counts.
     """
-    p = Path(path)
+    try:
+        return _read_log(Path(path), system_id)
+    except MemoryError:
+        raise TelemetryError(f"{path}: not enough memory to read the log (the readers hold the file and its "
+                             "records in memory); free memory or split the log") from None
+
+
+def _read_log(p: Path, system_id: int | None) -> TelemetryLog:
+    path = p
     data = read_file(p)
     if not data:
         raise TelemetryError(f"{path}: the file is empty; {EXPECTED}")
@@ -120,11 +135,14 @@ def read_log(path, *, system_id: int | None = None) -> TelemetryLog:
     if fmt == "ulog":
         from service.telemetry.ulog import read_ulog
 
-        return read_ulog(p, data)
-    if fmt.startswith("dataflash"):
+        log = read_ulog(p, data)
+    elif fmt.startswith("dataflash"):
         from service.telemetry.dataflash import read_dataflash
 
-        return read_dataflash(p, data, text=fmt == "dataflash-text")
-    from service.telemetry.tlog import read_tlog
+        log = read_dataflash(p, data, text=fmt == "dataflash-text")
+    else:
+        from service.telemetry.tlog import read_tlog
 
-    return read_tlog(p, data, system_id=system_id)
+        log = read_tlog(p, data, system_id=system_id)
+    check_plausible(log)  # every reader's streams: one plausibility rule
+    return log

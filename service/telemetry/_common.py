@@ -403,3 +403,80 @@ class Records:
             cols = {c: data[:, j] for j, c in enumerate(self.columns[name])}
             out[name] = (clock.timeline[seq][k], clock.segment[seq][k], cols)
         return out, clock.segments
+
+
+#: Physical plausibility bounds of every converted SI value, per stream and field: ``(low, high)``, inclusive.
+#: Wide enough for any flight of this aircraft class (and for the crash of a small multicopter: 10 g, 2000
+#: deg/s), so that a value outside is damage (a flipped bit, a damaged format letter), not flight.
+#: Roll and yaw are accepted within +-2 pi (ArduPilot logs yaw as 0..360 deg) and then wrapped into
+#: [-pi, pi); pitch within +-pi/2. Fields not listed (servo outputs, the collective) are not checked.
+PI_TOL = math.pi + 1e-6
+PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
+    "attitude": {"roll": (-2 * PI_TOL, 2 * PI_TOL), "pitch": (-math.pi / 2 - 1e-3, math.pi / 2 + 1e-3),
+                 "yaw": (-2 * PI_TOL, 2 * PI_TOL), "p": (-70.0, 70.0), "q": (-70.0, 70.0), "r": (-70.0, 70.0)},
+    "gyro": {"p": (-70.0, 70.0), "q": (-70.0, 70.0), "r": (-70.0, 70.0)},
+    "accel": {k: (-50 * 9.80665, 50 * 9.80665) for k in ("ax", "ay", "az")},
+    "velocity_ned": {k: (-200.0, 200.0) for k in ("vn", "ve", "vd")},
+    "climb": {"climb": (-200.0, 200.0)},
+    "position_ned": {"n": (-2e6, 2e6), "e": (-2e6, 2e6), "d": (-2e4, 2e4)},
+    "global_position": {"lat": (-math.pi / 2 - 1e-9, math.pi / 2 + 1e-9), "lon": (-PI_TOL, PI_TOL),
+                        "alt": (-500.0, 2e4)},
+    "airspeed": {"airspeed": (-20.0, 200.0)},
+    "pressure": {"pressure": (1000.0, 120000.0), "temperature": (173.0, 373.0)},
+    "rotor_speed": {"omega": (0.0, 3000.0)},
+    "wind": {k: (-100.0, 100.0) for k in ("wn", "we", "wd")},
+    "controls": {k: (-math.pi / 2, math.pi / 2) for k in ("theta0", "A1", "B1")},
+}
+#: A stream with more than this fraction of one field's values implausible (and at least
+#: :data:`BAD_FORMAT_MIN` of them) is a damaged format: dropped whole.
+BAD_FORMAT_FRACTION = 0.5
+BAD_FORMAT_MIN = 10
+
+
+def check_plausible(log: TelemetryLog) -> None:
+    """The plausibility rule every reader's streams go through (:func:`service.telemetry.read_log`), in place.
+
+    A sample (one time of a stream) with a value outside :data:`PLAUSIBLE` (or infinite) is dropped and
+    counted ``implausible_value`` under ``SOURCE.stream``; a stream where more than
+    :data:`BAD_FORMAT_FRACTION` of one field's finite values (and at least :data:`BAD_FORMAT_MIN`) are
+    implausible (a damaged format: a wrong scale or type) is dropped whole, its samples counted
+    ``bad_format``, and the log notes say so. NaN values (not measured) are left as they are. Roll and yaw
+    are then wrapped into [-pi, pi). A value that is plausible but wrong cannot be told from a right one.
+    """
+    for name in list(log.streams):
+        bounds = PLAUSIBLE.get(name)
+        if not bounds:
+            continue
+        s = log.streams[name]
+        key = f"{s.source}.{name}"
+        bad = np.zeros(len(s), bool)
+        worst = None
+        for fld, (lo, hi) in bounds.items():
+            v = s.fields.get(fld)
+            if v is None:
+                continue
+            v = np.asarray(v, float)
+            with np.errstate(invalid="ignore"):
+                out = ~np.isnan(v) & ~((v >= lo) & (v <= hi))
+            finite = int((~np.isnan(v)).sum())
+            if out.sum() >= BAD_FORMAT_MIN and out.sum() > BAD_FORMAT_FRACTION * finite:
+                worst = (fld, int(out.sum()), finite)
+            bad |= out
+        if worst is not None:
+            log.counters.drop("bad_format", key, len(s))
+            fld, nb, nf = worst
+            log.notes.append(f"{key}: {nb} of {nf} {fld} values are physically implausible (a damaged format): "
+                             "the stream is not used")
+            del log.streams[name]
+            continue
+        fields = s.fields
+        if bad.any():
+            log.counters.drop("implausible_value", key, int(bad.sum()))
+            fields = {k: np.asarray(v)[~bad] for k, v in fields.items()}
+        if name == "attitude":
+            fields = dict(fields)
+            for fld in ("roll", "yaw"):
+                if fld in fields:
+                    fields[fld] = (np.asarray(fields[fld], float) + np.pi) % (2 * np.pi) - np.pi
+        if bad.any() or name == "attitude":
+            log.streams[name] = Stream(s.source, s.t[~bad], fields)
