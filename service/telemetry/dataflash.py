@@ -298,11 +298,6 @@ def read_dataflash(path, data: bytes, *, text: bool) -> TelemetryLog:
     return TelemetryLog(str(path), fmt, vehicle, streams, params, clock.segments, counters, notes)
 
 
-def _wrap(a):
-    """Angles into [-pi, pi) (ArduPilot logs yaw as 0..360 deg and may log a roll of -181 deg)."""
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
 def _primary(tb):
     t, c = tb
     inst = _instance(c, len(t))
@@ -326,8 +321,10 @@ def _streams(tables, counters: Counters) -> dict[str, Stream]:
 
     if (tb := get("ATT", ("Roll", "Pitch", "Yaw"))) is not None:
         t, c = tb
-        s["attitude"] = Stream("ATT", t, {"roll": _wrap(np.radians(c["Roll"])), "pitch": np.radians(c["Pitch"]),
-                                          "yaw": _wrap(np.radians(c["Yaw"]))})
+        # wrapped into [-pi, pi) by the plausibility rule (service.telemetry._common.check_plausible), which
+        # first checks them within +-2 pi: a roll of 180 deg x 100 (a damaged format letter) is not wrapped away
+        s["attitude"] = Stream("ATT", t, {"roll": np.radians(c["Roll"]), "pitch": np.radians(c["Pitch"]),
+                                          "yaw": np.radians(c["Yaw"])})
     if (tb := get("IMU", ("AccX", "AccY", "AccZ"))) is not None:
         t, c = tb
         s["accel"] = Stream("IMU", t, {"ax": c["AccX"], "ay": c["AccY"], "az": c["AccZ"]})
