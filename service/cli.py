@@ -99,8 +99,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from tablegen.files import arg_options, parse_guarded, path_error_line
+
     parser = build_parser()
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    args = parse_guarded(parser, sys.argv[1:] if argv is None else argv, "qsam")
+    if isinstance(args, int):
+        return args
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -114,6 +118,12 @@ def main(argv: list[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except UserError as exc:
         print(f"qsam {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission): one line
+        line = path_error_line(exc, arg_options(parser, args))
+        if line is None:
+            raise
+        print(f"qsam {args.command}: error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT
         print(f"qsam {args.command}: interrupted", file=sys.stderr)

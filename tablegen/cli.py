@@ -16,7 +16,7 @@ import sys
 from tablegen import __version__
 from tablegen.commands import COMMANDS
 from tablegen.errors import UserError
-from tablegen.files import guarded_stdout
+from tablegen.files import arg_options, guarded_stdout, parse_guarded, path_error_line
 
 #: Sub-commands on a built table (``tablegen info``, ``tablegen plot``), registered after ``COMMANDS``.
 TABLE_COMMANDS = ("info", "plot")
@@ -63,7 +63,9 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+    args = parse_guarded(parser, _join_negative_values(list(sys.argv[1:] if argv is None else argv)), "tablegen")
+    if isinstance(args, int):
+        return args
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -75,6 +77,12 @@ def main(argv: list[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except UserError as exc:
         print(f"tablegen {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission): one line
+        line = path_error_line(exc, arg_options(parser, args))
+        if line is None:
+            raise
+        print(f"tablegen {args.command}: error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT (a build resumes where it stopped)
         print(f"tablegen {args.command}: interrupted", file=sys.stderr)

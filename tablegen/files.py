@@ -26,6 +26,7 @@ one line on stderr and exit code 2, instead of a traceback or a silent exit 0.
 
 from __future__ import annotations
 
+import errno
 import io
 import os
 import secrets
@@ -156,7 +157,65 @@ def _probe_directory(name: str, text: str, target: Path) -> None:
                           f"system of {str(parent)!r})")
 
 
+#: The longest path shown whole in a message [characters]; a longer one is shortened (:func:`shown_path`).
+MAX_SHOWN_PATH = 120
+
+#: Errors from inspecting a path (stat, is_dir, exists, realpath) that are about the name given, not a bug.
+_PATH_ERRNOS = frozenset(getattr(errno, n) for n in ("ENAMETOOLONG", "ELOOP", "EACCES", "EPERM", "ENOTDIR", "ENOENT",
+                                                     "EINVAL", "EOVERFLOW") if hasattr(errno, n))
+
+
+def shown_path(path) -> str:
+    """``repr`` of a path for a message; one longer than :data:`MAX_SHOWN_PATH` characters is shortened
+    (``'/tmp/aaaa...aaa.csv' (312 characters)``)."""
+    text = os.fspath(path) if not isinstance(path, str) else path
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    if len(text) <= MAX_SHOWN_PATH:
+        return repr(text)
+    return f"{text[:60] + '...' + text[-40:]!r} ({len(text)} characters)"
+
+
+def path_error_line(exc: OSError, options) -> str | None:
+    """One line for an ``OSError`` met while inspecting a path a command was given (ENAMETOOLONG, ELOOP, EACCES,
+    ENOTDIR, ...), naming the option whose value is that path (or a path inside it), the path and the reason;
+    ``options`` are ``(option, value)`` pairs. ``None`` if the error is not about one of those paths."""
+    if exc.errno not in _PATH_ERRNOS or exc.filename is None:
+        return None
+    names = [os.fspath(f) for f in (exc.filename, exc.filename2) if f is not None]
+    names = [n.decode("utf-8", "replace") if isinstance(n, bytes) else n for n in names]
+    for option, value in options:
+        values = value if isinstance(value, list | tuple) else [value]
+        for v in values:
+            if not isinstance(v, str | os.PathLike) or not os.fspath(v):
+                continue
+            v = os.fspath(v)
+            base = os.path.basename(v.rstrip("/")) or v
+            if any(n == v or n.startswith(v) or v.startswith(n) or (len(base) > 8 and base in n) for n in names):
+                return f"{option}: cannot use {shown_path(v)}: {_reason(exc)}"
+    return None
+
+
 def output(name: str, path, *, inputs=(), example: str = "out.csv") -> Output | None:
+    """:func:`_output`; an ``OSError`` while inspecting the path (a name too long, a symlink loop, a directory
+    without search permission, a file where a directory is expected) is one line naming the option, the path
+    (shortened if huge) and the reason."""
+    try:
+        if path is not None:
+            try:  # pathlib's is_dir/exists take a symlink loop for a missing file: ask stat for the reason
+                os.stat(path)
+            except (FileNotFoundError, NotADirectoryError):
+                pass  # the checks below name these
+        return _output(name, path, inputs=inputs, example=example)
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"{name}: cannot write {shown_path(os.fspath(path))}: {_reason(exc)}") from None
+    except ValueError as exc:  # a NUL byte in the name
+        raise OutputError(f"{name}: {shown_path(os.fspath(path))} is not a file name ({exc})") from None
+
+
+def _output(name: str, path, *, inputs=(), example: str = "out.csv") -> Output | None:
     """Check one output before any work (module docstring) and return it; ``None`` for ``path=None``.
 
     Parameters
@@ -315,3 +374,66 @@ def _silence(stream, fd: int) -> None:
         os.close(null)
     except OSError:
         pass
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the command line itself
+def parse_guarded(parser, argv, prog: str):
+    """``parser.parse_args(argv)`` with a guarded standard output: ``--help`` and ``--version`` print and exit
+    inside argparse (which ignores a failed write), so the output is flushed here and a failure is one line
+    on stderr and exit code 2 (``PROG: error: stdout: cannot write the output: No space left on device``).
+    Returns the parsed arguments, or the exit code when argparse ended (0 after the help, 2 after a usage
+    error)."""
+    real = sys.stdout
+    if real is None:
+        try:
+            return parser.parse_args(argv)
+        except SystemExit as exc:
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    guard = _GuardedStream(real)
+    sys.stdout = guard
+    try:
+        try:
+            return parser.parse_args(argv)
+        except SystemExit as exc:
+            guard.flush()
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    except OutputError as exc:
+        try:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+        except (OSError, ValueError):
+            pass
+        return 2
+    finally:
+        sys.stdout = real
+        if guard.failed:
+            fd = _fileno(real)
+            if fd is not None:
+                _silence(real, fd)
+
+
+def arg_options(parser, args) -> list:
+    """``(option, value)`` of every option and positional of the parsed ``args`` (the chosen sub-command's
+    included), the option named as the user writes it (``--out``, ``FILE``), for :func:`path_error_line`."""
+    import argparse
+
+    actions = list(parser._actions)
+    i = 0
+    while i < len(actions):
+        a = actions[i]
+        if isinstance(a, argparse._SubParsersAction):
+            chosen = getattr(args, a.dest, None) if a.dest != argparse.SUPPRESS else None
+            for name, sub in a.choices.items():
+                if name == chosen or (chosen is None and a.dest == argparse.SUPPRESS):
+                    actions.extend(sub._actions)
+        i += 1
+    pairs, seen = [], set()
+    for a in actions:
+        if a.dest in seen or not hasattr(args, a.dest):
+            continue
+        seen.add(a.dest)
+        label = "/".join(a.option_strings) if a.option_strings else (
+            a.metavar if isinstance(a.metavar, str) else a.dest.upper())
+        pairs.append((label, getattr(args, a.dest)))
+    return pairs
+

@@ -342,3 +342,77 @@ def test_daemon_csv_sink_that_fills_up_in_flight_stops_recording_without_raising
     logs = [json.loads(ln) for ln in p.stderr.strip().splitlines()]
     assert [rec["event"] for rec in logs] == ["csv_failed"] and logs[0]["path"] == str(out), logs
     assert out.stat().st_size <= 50_000 and out.read_text().startswith("t_s,")
+
+
+# --------------------------------------------------------------------------- paths that cannot be inspected
+LONG = "a" * 300  # one name over the 255 bytes a directory entry may have: ENAMETOOLONG from stat itself
+
+
+def _path_refused(p, option: str, reason: str) -> str:
+    """One line naming ``option`` and ``reason``, the huge path shortened (the line stays short)."""
+    line = one_line(p)
+    assert f"error: {option}" in line and reason in line and len(line) < 400, line
+    return line
+
+
+@pytest.mark.parametrize("case", sorted(OUTPUTS))
+def test_an_output_name_too_long_or_in_a_symlink_loop_is_one_line(case, tmp_path):
+    """A file name of 300 bytes crashed every command in ``p.is_dir()`` (OSError ENAMETOOLONG); a path
+    through a symlink loop (ELOOP) is the same class: one line naming the option, the path and the reason."""
+    prog, argv = _argv(case, tmp_path / LONG, tmp_path)
+    option = argv[next(i for i, a in enumerate(argv) if LONG in a) - 1]
+    line = _path_refused(run(prog, *argv), option, "File name too long")
+    assert "characters)" in line  # shortened
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    prog, argv = _argv(case, tmp_path / "loop" / "x", tmp_path)
+    _path_refused(run(prog, *argv), option, "Too many levels of symbolic links")
+    assert listing(tmp_path) == {"loop"}
+
+
+def test_an_input_name_too_long_is_one_line_naming_the_option(tmp_path):
+    """``info FILE``, ``plot FILE``, ``build --grid``, ``replay --table/--config``, ``run --config``,
+    ``demo --table``: a name of 300 bytes is one line naming the option (it was a traceback)."""
+    long = str(tmp_path / LONG)
+    cases = [
+        ("tablegen", ["info", long + ".h5"], "FILE"),
+        ("tablegen", ["plot", long + ".h5", "--mu", "0.15", "--alpha-tpp-deg", "0", "--ct", "0.0033", "-o",
+                      tmp_path / "p.png"], "FILE"),
+        ("tablegen", ["build", "--grid", long + ".toml", "--out", tmp_path / "t.h5"], "--grid"),
+        ("tablegen", ["build", "--grid", "quick", "--out", long + ".h5"], "--out"),
+        ("qsam", ["replay", tmp_path / "no.tlog", "--table", long + ".h5", "--out", tmp_path / "r.csv"], "--table"),
+        ("qsam", ["replay", tmp_path / "no.tlog", "--table", tmp_path / "no.h5", "--config", long + ".toml", "--out",
+                  tmp_path / "r.csv"], "--config"),
+        ("qsam", ["run", "--config", long + ".toml"], "--config"),
+        ("qsam", ["demo", "--table", long + ".h5", "--out-dir", tmp_path / "demo"], "--table"),
+    ]
+    for prog, argv, option in cases:
+        line = _path_refused(run(prog, *argv, timeout=60), option, "File name too long")
+        assert "characters)" in line, line
+    assert not any(LONG in n for n in listing(tmp_path))
+
+
+def test_build_out_that_is_a_symlink_to_its_aircraft_is_refused(tmp_path):
+    """``tablegen build --out`` a symlink to the aircraft file ran and replaced the symlink by a table; it is
+    checked like every other output now, before any work."""
+    aircraft = tmp_path / "aircraft.toml"
+    aircraft.write_bytes((REPO / "configs" / "bell206b3.toml").read_bytes())
+    before = digest(aircraft)
+    (tmp_path / "link.h5").symlink_to(aircraft.name)
+    line = one_line(run("tablegen", "build", "--aircraft", aircraft, "--grid", "quick", "--out", tmp_path / "link.h5",
+                        "--force", "--quiet"))
+    assert "--out" in line and "same file as the input --aircraft" in line, line
+    assert (tmp_path / "link.h5").is_symlink() and digest(aircraft) == before
+    assert listing(tmp_path) == {"aircraft.toml", "link.h5"}
+
+
+@pytest.mark.parametrize("argv", [("tablegen", "--help"), ("tablegen", "--version"), ("tablegen", "build", "--help"),
+                                  ("qsam", "--help"), ("qsam", "run", "--version"), ("qsam", "replay", "--help")])
+def test_help_and_version_into_a_full_stdout_are_one_line_and_exit_2(argv):
+    """argparse prints ``--help``/``--version`` and exits inside ``parse_args``, ignoring a failed write: into
+    /dev/full both programs exited 0 with nothing written."""
+    with open("/dev/full", "w") as full:
+        p = run(argv[0], *argv[1:], stdout=full, timeout=60)
+    line = one_line(p)
+    assert "stdout" in line and ENOSPC in line, line
+    ok = run(argv[0], *argv[1:], timeout=60)  # the same into a pipe: the text and exit 0
+    assert ok.returncode == 0 and ok.stdout.strip(), ok

@@ -50,7 +50,18 @@ def _size(n: int) -> str:
 
 def run(args) -> int:
     from tablegen.build import build_table
+    from tablegen.commands.maneuver_noise import max_worker_processes
+    from tablegen.errors import InputRangeError
+    from tablegen.files import output
 
+    # the output checked before any work like every other output (not an input, a directory that takes a new
+    # file); the assembled table is still renamed into place by build_table
+    output("--out", args.out, inputs=[("--aircraft", args.aircraft), ("--grid", args.grid)], example="table.h5")
+    if args.workers is not None and args.scheduler is None:
+        cpus = max_worker_processes()
+        if not 1 <= args.workers <= cpus:
+            raise InputRangeError(f"--workers: {args.workers}; expected 1 to {cpus} (the number of CPUs this process "
+                                  "may run on: each worker is one interpreter with its own memory)")
     try:
         s = build_table(args.aircraft, args.grid, args.out, workers=args.workers, scheduler=args.scheduler,
                         force=args.force, progress=not args.quiet)  # fmt: skip
