@@ -144,6 +144,8 @@ def _check_output(name: str, path, suffix: str | None = None, inputs=()):
     return output(name, path, inputs=inputs, example="out" + (suffix or ""))
 
 
+#: The state fields a prediction rests on, named in the replay's summary with where they came from.
+REPLAY_INPUTS = ("theta", "q", "u", "w", "fx", "fz")
 #: The highest ``qsam replay --rate`` [Hz] (the live daemon's ``[mavlink] max_rate_hz`` limit).
 MAX_REPLAY_RATE_HZ = 1000.0
 #: The most predictions of one replay: state samples x observers (about 1.5 kB of memory each, so about 3 GB).
@@ -231,6 +233,12 @@ def run_replay(args) -> int:
     print(f"{args.log}: {log.format}, {log.vehicle}; messages read {c.n_read}, dropped {c.n_dropped} "
           f"({', '.join(f'{k} {v}' for k, v in sorted(c.by_reason().items())) or 'none'}); "
           f"other senders {sum(c.other_senders.values())}")  # fmt: skip
+    # where each input of a prediction came from: a stream the log lacks (or a damaged one, set aside) shows here
+    desc = state.describe()
+    missing = [f"{k} ({desc[k]['origin']})" for k in REPLAY_INPUTS if k in desc and desc[k]["source"] == "missing"]
+    print("inputs: " + "; ".join(f"{k} {desc[k]['origin']}" for k in REPLAY_INPUTS if k in desc
+                                 and desc[k]["source"] != "missing")
+          + (f"; MISSING: {', '.join(missing)} -- no prediction rests on them" if missing else ""))  # fmt: skip
     print(f"predictions written: {rows} rows to {args.out} ({n_ok} with levels; stale {int(pred.stale.sum())}, "
           f"outside the model {int(pred.outside_model.sum())}, outside the table {int(pred.outside_envelope.sum())}); "
           f"{len(pred.events)} advisory change(s); {wall:.2f} s for {log.duration:.1f} s of flight "

@@ -575,3 +575,24 @@ def test_a_log_larger_than_the_limit_is_refused_in_one_line_before_it_is_read(tm
         read_log(big)
     text = str(exc.value)
     assert "\n" not in text and str(big) in text and str(MAX_LOG_BYTES + 1) in text and str(MAX_LOG_BYTES) in text
+
+
+def test_a_stream_lost_to_a_damaged_message_name_is_named_in_the_replay_summary(tmp_path, replay_table):
+    """One byte of log171.bin's FMT record for ATT (its name ATT -> BTT): the attitude stream is gone; ``qsam
+    replay`` says so on its ``inputs:`` line (MISSING: theta ...) instead of printing the intact log's counts
+    alone, and the intact log's line names where every input came from."""
+    data = bytearray(_real("log171.bin").read_bytes())
+    i = data.find(b"ATT\x00")
+    while i >= 0 and data[i - 5:i - 2] != b"\xa3\x95\x80":  # the FMT record: header, type 128, id, length, name
+        i = data.find(b"ATT\x00", i + 1)
+    assert i > 0, "no FMT record of ATT in log171.bin"
+    bad = tmp_path / "att-renamed.bin"
+    data[i] = ord("B")
+    bad.write_bytes(bytes(data))
+    p = _qsam("replay", str(_real("log171.bin")), "--table", str(replay_table), "--out", str(tmp_path / "a.csv"),
+              "--quiet")  # fmt: skip
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("inputs: "))
+    assert p.returncode == 0 and "theta ATT pitch" in line and "MISSING" not in line, p.stdout
+    p = _qsam("replay", str(bad), "--table", str(replay_table), "--out", str(tmp_path / "b.csv"), "--quiet")
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("inputs: "))
+    assert p.returncode == 0 and "MISSING: theta (no attitude in the log)" in line, p.stdout
