@@ -202,6 +202,8 @@ def run_replay(args) -> int:
 
     if args.rate is not None and not (math.isfinite(args.rate) and 0 < args.rate <= MAX_REPLAY_RATE_HZ):
         raise InputRangeError(f"--rate: {args.rate:g} Hz; expected more than 0 and at most {MAX_REPLAY_RATE_HZ:g} Hz")
+    if args.system_id is not None and not 1 <= args.system_id <= 255:
+        raise InputRangeError(f"--system-id: {args.system_id}; expected a MAVLink system id 1..255")
     config_path = args.config or _default_config()
     inputs = [("LOG", args.log), ("--table", args.table), ("--config", config_path)]
     out = _check_output("--out", args.out, ".csv", inputs)

@@ -28,6 +28,17 @@ from tablegen.errors import ConfigError
 SINKS = ("zenoh", "mavlink", "csv")
 #: The farthest ground observer from the [reference] point, horizontally [m] (flat earth: d^2/2R = 0.2 km there).
 MAX_GROUND_DISTANCE_M = 50e3
+#: A ground observer's height above the reference point [m]: from 500 m below to 20 km above (down = -20000..500).
+GROUND_HEIGHT_RANGE_M = (-500.0, 20e3)
+
+
+def _check_ground_height(where: str, down: float) -> None:
+    lo, hi = GROUND_HEIGHT_RANGE_M
+    if not lo <= -down <= hi:
+        raise ConfigError(f"{where}: {-down:g} m above the reference point (down = {down:g} m); expected a ground "
+                          f"observer from {-lo:g} m below to {hi / 1e3:g} km above it")
+
+
 LOG_LEVELS = ("debug", "info", "warning", "error")
 
 
@@ -186,6 +197,7 @@ def _observer(i, raw, ref):
             if math.hypot(n, e) > MAX_GROUND_DISTANCE_M:  # the same bound as for latitude/longitude below
                 raise ConfigError(f"{where}.ned_m: {math.hypot(n, e) / 1e3:.4g} km from the reference point; "
                                   f"expected within {MAX_GROUND_DISTANCE_M / 1e3:g} km (flat-earth approximation)")
+            _check_ground_height(f"{where}.ned_m", d)
             return GroundObserver(name, n, e, d)
         missing = {"latitude_deg", "longitude_deg", "altitude_m"} - set(raw)
         if missing:
@@ -201,6 +213,7 @@ def _observer(i, raw, ref):
         if math.hypot(float(n), float(e)) > MAX_GROUND_DISTANCE_M:
             raise ConfigError(f"{where}: {math.hypot(float(n), float(e)) / 1e3:.0f} km from the reference point; "
                               f"expected within {MAX_GROUND_DISTANCE_M / 1e3:g} km (flat-earth approximation)")
+        _check_ground_height(where, float(d))
         return GroundObserver(name, float(n), float(e), float(d))
     raise ConfigError(f"{where}.kind: {kind!r}; expected \"direction\" or \"ground\"")
 

@@ -191,3 +191,84 @@ def test_ground_observers_are_bounded_in_distance():
     near = {**base, "observers": [{"name": "near", "kind": "ground", "ned_m": [30e3, 30e3, -1.2]}]}
     o = service_config_from_dict(near).observers[0]  # 42 km: inside
     assert (o.north, o.east) == (30e3, 30e3) and math.hypot(o.north, o.east) < MAX_GROUND_DISTANCE_M == 50e3
+
+
+# ------------------------------------------------------------------ second hostile round (real subprocesses)
+def _cli(prog: str, *argv, timeout: float = 60.0) -> str:
+    """The one stderr line of a refused run of the real program (exit 2, no traceback, nothing on stdout)."""
+    module = {"tablegen": "tablegen.cli", "qsam": "service.cli"}[prog]
+    p = subprocess.run([sys.executable, "-m", module, *map(str, argv)], capture_output=True, text=True,
+                       timeout=timeout, cwd=REPO)  # fmt: skip
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, (p.returncode, p.stderr)
+    assert p.stdout == "", p.stdout
+    return lines[0]
+
+
+def test_build_workers_are_capped_at_the_cpus(tmp_path):
+    """``tablegen build --workers 100`` was accepted (limit 1..1024; 8 workers used 2 GB): capped at the CPUs
+    this process may run on, as maneuver-noise --workers is."""
+    from tablegen.commands.maneuver_noise import max_worker_processes
+
+    cpus = max_worker_processes()
+    for n in (cpus + 1, 100, 0):
+        line = _cli("tablegen", "build", "--grid", "quick", "--out", tmp_path / "t.h5", "--workers", n, "--quiet")
+        assert f"--workers: {n}; expected 1 to {cpus}" in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", ["1e308", "1e6"])
+def test_wake_interval_revs_is_bounded(value, tmp_path):
+    """``--interval-revs 1e308`` was an OverflowError (float infinity converted to an int)."""
+    from tablegen.commands.wake import MAX_INTERVAL_REVS
+
+    line = _cli("tablegen", "wake", "--maneuver", STEP, "--interval-revs", value)
+    assert f"--interval-revs: {float(value):g}" in line and f"at most {MAX_INTERVAL_REVS:g}" in line, line
+
+
+@pytest.mark.parametrize("option, value, expected", [
+    ("--direct-step-deg", "1e-308", "--direct-step-deg: 1e-308 gives inf directly computed points"),
+    ("--azimuth", "1e308", "--azimuth: 1e+308; expected -360 to 360"),
+    ("--azimuth", "-400", "--azimuth: -400; expected -360 to 360"),
+])
+def test_plot_sweep_direction_and_step_are_bounded(replay_table, option, value, expected, tmp_path):
+    """``plot --sweep descent --direct-step-deg 1e-308`` was an OverflowError (floor of infinity before the
+    size check); ``--azimuth 1e308`` was accepted (the elevation was bounded, the azimuth not)."""
+    line = _cli("tablegen", "plot", replay_table, "--sweep", "descent", option, value, "-o", tmp_path / "p.png")
+    assert expected in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [
+    ("tablegen", "noise", "--airspeed-kt", "60", "--observer", "1e308,0"),
+    ("tablegen", "noise", "--airspeed-kt", "60", "--observer", "-361,-30"),
+])
+def test_observer_azimuth_is_bounded(argv):
+    """``noise --observer 1e308,0`` exited 0 with an overflow warning and meaningless levels."""
+    line = _cli(*argv)
+    assert "--observer: azimuth" in line and "expected -360..360 deg" in line, line
+
+
+@pytest.mark.parametrize("system_id", ["-1", "0", "256", "99999999999999"])
+def test_replay_system_id_out_of_range_is_named(system_id, tmp_path):
+    """``qsam replay --system-id -1`` said "no attitude samples" after reading the whole log."""
+    line = _cli("qsam", "replay", tmp_path / "no-log.tlog", "--table", tmp_path / "no-table.h5", "--out",
+                tmp_path / "r.csv", "--system-id", system_id)
+    assert f"--system-id: {int(system_id)}; expected a MAVLink system id 1..255" in line, line
+
+
+@pytest.mark.parametrize("ned, ok", [([0, 0, -49999], False), ([0, 0, -20001], False), ([0, 0, 501], False),
+                                     ([0, 0, -19999], True), ([0, 0, 499], True)])
+def test_ground_observer_height_is_bounded(ned, ok, tmp_path):
+    """A ground observer 50 km up was accepted; its height is bounded to -500 m .. 20 km of the reference."""
+    text = (REPO / "configs" / "service.toml").read_text()
+    cfg = tmp_path / "service.toml"
+    cfg.write_text(text + f'\n[[observers]]\nname = "hostile"\nkind = "ground"\nned_m = {ned}\n')
+    p = subprocess.run([sys.executable, "-c", "import sys; from service.config import load_service_config; "
+                        "load_service_config(sys.argv[1])", cfg], capture_output=True, text=True, cwd=REPO)
+    if ok:
+        assert p.returncode == 0, p.stderr
+        return
+    line = _cli("qsam", "replay", tmp_path / "no-log.tlog", "--table", tmp_path / "no-table.h5", "--config", cfg,
+                "--out", tmp_path / "r.csv")
+    assert "ned_m" in line and f"{-ned[2]:g} m above the reference point" in line and "20 km" in line, line

@@ -85,6 +85,8 @@ def parse_observer(text: str, rotor_radius: float):
             f"--observer: {text!r}; expected AZ,EL or AZ,EL,R_M (degrees, degrees, metres), e.g. 180,-30,300"
         )
     az, el = vals[0], vals[1]
+    if not -360.0 <= az <= 360.0:
+        raise InputRangeError(f"--observer: azimuth {az:g} deg; expected -360..360 deg")
     if not -90.0 <= el <= 90.0:
         raise InputRangeError(f"--observer: elevation {el:g} deg; expected -90..90 deg")
     radius = vals[2] if len(vals) == 3 else 20.0 * rotor_radius

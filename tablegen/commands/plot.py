@@ -242,6 +242,7 @@ def run(args) -> int:
         else:
             metric = t.metric_name(args.metric or "bvispl")
             for name, v, lo, hi in (("--elevation", args.elevation, -90.0, 90.0),
+                                    ("--azimuth", args.azimuth, -360.0, 360.0),
                                     ("--airspeed-kt", args.airspeed_kt, 2.0, 250.0)):  # fmt: skip
                 if not (math.isfinite(v) and lo <= v <= hi):
                     raise InputRangeError(f"{name}: {v:g}; expected {lo:g} to {hi:g}")
@@ -255,9 +256,9 @@ def run(args) -> int:
                 if not (math.isfinite(step) and step > 0):
                     raise InputRangeError(f"--direct-step-deg: {step:g}; expected > 0 deg")
                 lo, hi = float(descents.min()), float(descents.max())
+                check_size("--direct-step-deg", step, (hi - lo) / step + 1.0, MAX_DIRECT_POINTS,
+                           f"directly computed points from {lo:g} to {hi:g} deg")  # before floor(): 1e-308 is inf
                 n_direct = math.floor((hi - lo) / step + 1e-9) + 1
-                check_size("--direct-step-deg", step, n_direct, MAX_DIRECT_POINTS,
-                           f"directly computed points from {lo:g} to {hi:g} deg")
                 direct = np.radians(lo + step * np.arange(n_direct))
             az, el = math.radians(args.azimuth), math.radians(args.elevation)
             res = descent_sweep(t, args.airspeed_kt * KT, np.radians(descents), az, el, metric, source, direct)

@@ -21,6 +21,8 @@ from tablegen.files import distinct
 #: The most node steps of the time-integrated wake through a manoeuvre (--maneuver): nodes per filament x blade
 #: steps; the shipped 10 s pull-ups with the longest wake (20 turns) at 1 deg need 1.7e8 (about 8 min on one core).
 MAX_WAKE_NODE_STEPS = 2e8
+#: The longest ``--interval-revs`` [rev]: more than the longest manoeuvre (600 s) at any rotor speed.
+MAX_INTERVAL_REVS = 1e5
 
 
 def register(sub) -> None:
@@ -163,8 +165,9 @@ def run_maneuver(args, options) -> int:
     if given:
         raise InputRangeError(f"--maneuver replaces the flight condition; drop {', '.join(given)}")
     interval = 1.0 if args.interval_revs is None else args.interval_revs
-    if not (math.isfinite(interval) and interval > 0):
-        raise InputRangeError(f"--interval-revs: {interval}; expected > 0 revolutions")
+    if not (math.isfinite(interval) and 0 < interval <= MAX_INTERVAL_REVS):
+        raise InputRangeError(f"--interval-revs: {interval:g}; expected > 0 and at most {MAX_INTERVAL_REVS:g} "
+                              "revolutions (one report interval; the longest manoeuvre, 600 s, is about 4000 rev)")
     inputs = inputs_of(args, "--aircraft", "--maneuver")
     csv_out = check_output_dir("--csv", args.csv, ".csv", inputs)
     plot = check_plot_target(args.plot, inputs=inputs)
