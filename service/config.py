@@ -14,8 +14,10 @@ Every problem (unknown key, wrong type, out-of-range value, missing key) raises
 
 from __future__ import annotations
 
+import itertools
+import json
 import math
-import tomllib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,6 +26,7 @@ from service.observers import DirectionObserver, GeoReference, GroundObserver, g
 from service.propagation import GROUND_MODELS, PropagationOptions
 from service.state import ALIGNS
 from tablegen.errors import ConfigError
+from tablegen.files import read_toml
 
 SINKS = ("zenoh", "mavlink", "csv")
 #: The farthest ground observer from the [reference] point, horizontally [m] (flat earth: d^2/2R = 0.2 km there).
@@ -353,26 +356,196 @@ def _mavlink(data) -> MavlinkSettings:
     )
 
 
+#: The keys the daemon publishes under ``[zenoh] prefix`` (service/outputs/zenoh_link.py).
+ZENOH_OUTPUTS = ("prediction", "advisory", "status", "sphere", "alive")
+#: The longest key expression accepted in ``[zenoh]`` [characters].
+MAX_KEY_CHARS = 1024
+#: The endpoint protocols of the zenoh build the service installs (eclipse-zenoh 1.x wheels; serial, unixpipe
+#: and vsock are not in them) and those whose address is HOST:PORT.
+ZENOH_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
+_HOST_PORT = ("tcp", "udp", "tls", "quic", "ws")
+_HOSTNAME = re.compile(r"[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?(\.[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?)*\.?")
+
+
+def _zenoh_reason(exc: BaseException) -> str:
+    """zenoh's own error text, first line, without the source locations of the zenoh build it carries."""
+    text = (str(exc).splitlines() or [type(exc).__name__])[0]
+    m = re.search(r'msg: "(.*?)"', text)
+    text = m.group(1) if m else text
+    return re.sub(r"\s+at\s+/\S*", "", text).strip().rstrip(".") or type(exc).__name__
+
+
+def _key_problem(key: str, wildcards: bool) -> str | None:
+    """Why ``key`` is not a zenoh key expression in canon form (zenoh's rules), or None. ``wildcards``: whether
+    ``*``, ``**`` and ``$*`` may appear (a subscription) or not (a key the daemon publishes under)."""
+    if not key:
+        return "it is empty"
+    if len(key) > MAX_KEY_CHARS:
+        return f"{len(key)} characters; at most {MAX_KEY_CHARS}"
+    if key.startswith("/") or key.endswith("/"):
+        return "a leading or trailing '/'"
+    chunks = key.split("/")
+    if "" in chunks:
+        return "an empty chunk: two '/' in a row"
+    for c in "#?":
+        if c in key:
+            return f"{c!r} is not allowed in a key expression"
+    if not wildcards and ("*" in key or "$" in key):
+        return "wildcards ('*', '**', '$*') are not allowed here"
+    for chunk in chunks:
+        if "$" in chunk.replace("$*", ""):
+            return f"chunk {chunk!r}: '$' is allowed only as '$*'"
+        if "$*$" in chunk:
+            return f"chunk {chunk!r}: '$' is not allowed right after '$*'"
+        if chunk == "$*":
+            return "a chunk '$*' alone is written '*'"
+        if "*" in chunk.replace("$*", "") and chunk not in ("*", "**"):
+            return f"chunk {chunk!r}: '*' and '**' are whole chunks (or '$*' inside one)"
+    for a, b in itertools.pairwise(chunks):
+        if a == "**" and b in ("*", "**"):
+            return f"'**/{b}' is written {'**' if b == '**' else '*/**'!r} (zenoh's canon form)"
+    return None
+
+
+def _zenoh_key_error(key: str) -> str | None:
+    """zenoh's own verdict on ``key`` (``zenoh.KeyExpr``), or None when it accepts it or zenoh is not installed."""
+    try:
+        import zenoh
+    except ImportError:
+        return None
+    try:
+        zenoh.KeyExpr(key)
+    except Exception as exc:  # zenoh.ZError
+        return _zenoh_reason(exc)
+    return None
+
+
+def _key_expr(where: str, raw, *, wildcards: bool, what: str) -> str:
+    if not isinstance(raw, str):
+        raise ConfigError(f"{where}: {raw!r} is not a string; expected {what}")
+    why = _key_problem(raw, wildcards) or _zenoh_key_error(raw)
+    if why:
+        shown = repr(raw) if len(raw) <= 60 else repr(raw[:57]) + "..."
+        raise ConfigError(f"{where}: {shown} is not a valid zenoh key expression ({why}); expected {what}")
+    return raw
+
+
+def _chunk_matches(pattern: str, chunk: str) -> bool:
+    if pattern == "*":
+        return not chunk.startswith("@")  # zenoh: wildcards never match a verbatim chunk
+    if "$*" in pattern:
+        if chunk.startswith("@") and not pattern.startswith("@"):
+            return False
+        return re.fullmatch("[^/]*".join(re.escape(p) for p in pattern.split("$*")), chunk) is not None
+    return pattern == chunk
+
+
+def key_matches(pattern: str, key: str) -> bool:
+    """Whether the key expression ``pattern`` (``*``, ``**``, ``$*`` wildcards) matches the plain ``key``."""
+    pc, kc = pattern.split("/"), key.split("/")
+    # ok[i][j]: pc[i:] matches kc[j:], filled from the end (no recursion)
+    ok = [[False] * (len(kc) + 1) for _ in range(len(pc) + 1)]
+    ok[len(pc)][len(kc)] = True
+    for i in range(len(pc) - 1, -1, -1):
+        for j in range(len(kc), -1, -1):
+            if pc[i] == "**":
+                ok[i][j] = ok[i + 1][j] or (j < len(kc) and not kc[j].startswith("@") and ok[i][j + 1])
+            else:
+                ok[i][j] = j < len(kc) and _chunk_matches(pc[i], kc[j]) and ok[i + 1][j + 1]
+    return ok[0][0]
+
+
+def _endpoint_problem(ep: str, listen: bool) -> str | None:
+    """Why ``ep`` is not a zenoh endpoint ``<protocol>/<address>[?<metadata>][#<config>]`` this service can
+    use, or None (``listen``: a listen endpoint; a connect endpoint needs a port other than 0)."""
+    if not ep:
+        return "it is empty"
+    if len(ep) > MAX_KEY_CHARS:
+        return f"{len(ep)} characters; at most {MAX_KEY_CHARS}"
+    if any(c.isspace() or not c.isprintable() for c in ep):
+        return "it holds a space or a control character"
+    proto, sep, rest = ep.partition("/")
+    if not sep:
+        return "no '/' between the protocol and the address"
+    if proto not in ZENOH_PROTOCOLS:
+        return f"protocol {proto!r}; expected one of {', '.join(ZENOH_PROTOCOLS)}"
+    address, sep_c, config = rest.partition("#")
+    if sep_c and not config:
+        return "an empty '#' configuration"
+    address, sep_m, meta = address.partition("?")
+    if sep_m and not meta:
+        return "an empty '?' metadata"
+    if not address:
+        return "no address after the protocol"
+    if proto not in _HOST_PORT:
+        return None
+    host, colon, port = address.rpartition(":")
+    if not colon or not host:
+        return f"address {address!r}; expected HOST:PORT"
+    if not port.isdigit() or not (0 if listen else 1) <= int(port) <= 65535:
+        return f"port {port!r}; expected an integer from {0 if listen else 1} to 65535"
+    import ipaddress
+
+    bare = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    try:
+        ip = ipaddress.ip_address(bare)
+    except ValueError:
+        if bare is not host or ":" in host or not _HOSTNAME.fullmatch(host):
+            return f"host {host!r}; expected an IPv4 address, an IPv6 address in [] or a host name"
+        return None
+    if not listen and ip.is_multicast:
+        return f"host {host!r} is a multicast address, which zenoh refuses in connect"
+    return None
+
+
+def _zenoh_endpoint_error(ep: str, key: str) -> str | None:
+    try:
+        import zenoh
+    except ImportError:
+        return None
+    try:
+        zenoh.Config().insert_json5(key, json.dumps([ep]))
+    except Exception as exc:  # zenoh.ZError
+        return _zenoh_reason(exc)
+    return None
+
+
 def _endpoints(where, raw):
-    if not isinstance(raw, list) or not all(isinstance(e, str) and "/" in e for e in raw):
-        raise ConfigError(f"{where}: {raw!r}; expected a list of zenoh endpoints such as \"tcp/127.0.0.1:7447\"")
+    expected = "a list of zenoh endpoints <protocol>/<address>, such as \"tcp/127.0.0.1:7447\""
+    if not isinstance(raw, list) or not all(isinstance(e, str) for e in raw):
+        raise ConfigError(f"{where}: {raw!r}; expected {expected}")
+    listen = where.endswith("listen")
+    for i, ep in enumerate(raw):
+        why = _endpoint_problem(ep, listen) or _zenoh_endpoint_error(ep, "listen/endpoints" if listen else
+                                                                     "connect/endpoints")
+        if why:
+            shown = repr(ep) if len(ep) <= 60 else repr(ep[:57]) + "..."
+            raise ConfigError(f"{where}[{i}]: {shown} is not a zenoh endpoint ({why}); expected {expected}")
     return tuple(raw)
 
 
 def _zenoh(data) -> ZenohSettings:
     sec = _table(data, "zenoh")
     d = ZenohSettings()
-    prefix = _str("zenoh.prefix", sec.get("prefix", d.prefix), "a key expression prefix such as \"qsam\"")
-    if any(c in prefix for c in "*$?#") or prefix.startswith("/") or prefix.endswith("/"):
-        raise ConfigError(f"zenoh.prefix: {prefix!r}; expected a plain key such as \"qsam\" (no wildcards, no "
-                          "leading or trailing /)")
+    prefix = _key_expr("zenoh.prefix", sec.get("prefix", d.prefix), wildcards=False,
+                       what="a plain key such as \"qsam\" or \"fleet/h1\" (chunks separated by '/', no wildcards)")
+    state_key = sec.get("state_key", d.state_key)
+    if state_key != "":
+        state_key = _key_expr("zenoh.state_key", state_key, wildcards=True,
+                              what="a key expression such as \"qsam/state\" (wildcards '*', '**' as whole chunks "
+                                   "allowed) or \"\" (no input)")
+        mine = [f"{prefix}/{k}" for k in ZENOH_OUTPUTS if key_matches(state_key, f"{prefix}/{k}")]
+        if mine:
+            raise ConfigError(f"zenoh.state_key: {state_key!r} matches the daemon's own output {mine[0]!r} (prefix "
+                              f"{prefix!r}); expected a key expression that none of {prefix}/{{"
+                              f"{','.join(ZENOH_OUTPUTS)}}} matches, such as \"{prefix}/state\"")
     return ZenohSettings(
         enabled=_bool("zenoh.enabled", sec.get("enabled", d.enabled)),
         mode=_choice("zenoh.mode", sec.get("mode", d.mode), ("peer", "client")),
         listen=_endpoints("zenoh.listen", sec.get("listen", list(d.listen))),
         connect=_endpoints("zenoh.connect", sec.get("connect", list(d.connect))),
         multicast_scouting=_bool("zenoh.multicast_scouting", sec.get("multicast_scouting", d.multicast_scouting)),
-        state_key=_text("zenoh.state_key", sec.get("state_key", d.state_key), "a key expression or \"\" (no input)"),
+        state_key=state_key,
         prefix=prefix,
         sphere_rate_hz=_num("zenoh.sphere_rate_hz", sec.get("sphere_rate_hz", d.sphere_rate_hz), 0.0, 10.0, "Hz"),
         ring=_int("zenoh.ring", sec.get("ring", d.ring), 1, 65536, "messages held between the network and the work"),
@@ -391,15 +564,5 @@ def _health(data) -> HealthSettings:
 
 def load_service_config(path) -> ServiceConfig:
     """Read and validate a service configuration file (TOML)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"--config: {str(path)!r} is not a file; expected a TOML file such as "
-                          "configs/service.toml")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p.name}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})") \
-            from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: not valid TOML ({exc})") from None
-    return service_config_from_dict(data, str(p))
+    data, _ = read_toml("--config", path, expected="a TOML file such as configs/service.toml")
+    return service_config_from_dict(data, str(Path(path)))

@@ -12,13 +12,13 @@ The model is a two-bladed teetering rotor (seed §3.2.1); other hub types are re
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from tablegen.errors import ConfigError
+from tablegen.files import parse_toml, read_toml
 
 
 def _config_dir() -> Path:
@@ -198,20 +198,34 @@ class Aircraft:
         return {"name": self.name, "rotor": asdict(self.rotor), "airframe": asdict(self.airframe)}
 
 
+def _short(value) -> str:
+    """A value as a message shows it: its repr, at most 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _param(section: str, key: str, raw: Any, spec: tuple[str, float, float, str]) -> Param:
     family, lo, hi, what = spec
     where = f"{section}.{key}"
     if not isinstance(raw, dict) or "value" not in raw or "unit" not in raw:
         raise ConfigError(
-            f"{where}: {raw!r} is not of the form {{ value = <number>, unit = \"<unit>\", source = \"...\" }}"
+            f"{where}: {_short(raw)} is not of the form {{ value = <number>, unit = \"<unit>\", source = \"...\" }}"
         )
     extra = sorted(set(raw) - {"value", "unit", "source"})
     if extra:
-        raise ConfigError(f"{where}: unknown key(s) {extra} (= {raw!r}); a parameter has only value, unit and source")
+        raise ConfigError(f"{where}: unknown key(s) {extra} (= {_short(raw)}); a parameter has only value, unit and "
+                          "source")
     value, unit = raw["value"], raw["unit"]
     source = raw.get("source", "")
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(f"{where}.value: {value!r} is not a finite number ({what})")
+        raise ConfigError(f"{where}.value: {_short(value)} is not a finite number; expected {what} as a number")
+    if not isinstance(unit, str):  # checked before it is looked up: a list or a table is not hashable
+        allowed = sorted(u for u, (fam, _) in _UNITS.items() if fam == family)
+        raise ConfigError(f"{where}.unit: {_short(unit)} is not a string; expected the name of a unit of {what}, "
+                          f"one of {allowed}")
+    if not isinstance(source, str):
+        raise ConfigError(f"{where}.source: {_short(source)} is not a string; expected where the value comes from "
+                          "(the seed, a report, or 'estimate: ...')")
     if unit not in _UNITS:
         raise ConfigError(f"{where}.unit: {unit!r} is not a known unit; expected one of {sorted(_UNITS)}")
     got_family, factor = _UNITS[unit]
@@ -231,6 +245,8 @@ def _param(section: str, key: str, raw: Any, spec: tuple[str, float, float, str]
 
 def aircraft_from_dict(data: dict[str, Any], path: str = "") -> Aircraft:
     """Validate a parsed aircraft file (see :func:`load_aircraft`)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"aircraft: {_short(data)} is not a table; expected name, [rotor] and [airframe]")
     if not isinstance(data.get("name"), str) or not data["name"].strip():
         raise ConfigError("name: missing; expected a string naming the aircraft")
     sources: dict[str, Param] = {}
@@ -256,7 +272,7 @@ def aircraft_from_dict(data: dict[str, Any], path: str = "") -> Aircraft:
     rtable, rv = sections["rotor"]
     hub_type = rtable.get("hub_type", "")
     if hub_type != "teetering":
-        raise ConfigError(f"rotor.hub_type: {hub_type!r}; this model supports only \"teetering\" (seed §3.2.1)")
+        raise ConfigError(f"rotor.hub_type: {_short(hub_type)}; this model supports only \"teetering\" (seed §3.2.1)")
     rotor = RotorSpec(
         radius=rv["radius"],
         n_blades=int(rv["n_blades"]),
@@ -299,18 +315,18 @@ def load_aircraft(path: str | Path = DEFAULT_AIRCRAFT) -> Aircraft:
     Aircraft
         Immutable, SI-unit description.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"--aircraft: {str(path)!r} is not a file; expected a TOML aircraft file such as "
-                          f"configs/bell206b3.toml")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"--aircraft: {str(path)!r} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
-                          f"offset {exc.start}); expected a TOML file, which is UTF-8") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: not valid TOML ({exc})") from None
-    return aircraft_from_dict(data, str(p))
+    return read_aircraft(path)[0]
+
+
+def read_aircraft(path: str | Path = DEFAULT_AIRCRAFT) -> tuple[Aircraft, str]:
+    """:func:`load_aircraft` and the file's text as read (one read: what a table build stores and hashes).
+
+    The file is read by :func:`tablegen.files.read_toml`: a regular file (a FIFO, a directory or a device is
+    refused without being opened for a blocking read), at most :data:`tablegen.files.MAX_CONFIG_BYTES`, UTF-8,
+    valid TOML; otherwise one ConfigError line naming ``--aircraft`` and the file.
+    """
+    data, text = read_toml("--aircraft", path, expected="a TOML aircraft file such as configs/bell206b3.toml")
+    return aircraft_from_dict(data, str(Path(path))), text
 
 
 def load_aircraft_text(text: str, name: str = "aircraft text") -> Aircraft:
@@ -320,8 +336,4 @@ def load_aircraft_text(text: str, name: str = "aircraft text") -> Aircraft:
     """
     if not isinstance(text, str):
         raise ConfigError(f"{name}: {type(text).__name__}; expected the TOML text of an aircraft file")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{name}: not valid TOML ({exc})") from None
-    return aircraft_from_dict(data, name)
+    return aircraft_from_dict(parse_toml(name, text), name)

@@ -45,7 +45,6 @@ import stat
 import sys
 import threading
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -53,9 +52,10 @@ from pathlib import Path
 import numpy as np
 
 from tablegen.acoustics.observers import sphere_grid
-from tablegen.aircraft import CONFIG_DIR, Aircraft, load_aircraft
+from tablegen.aircraft import CONFIG_DIR, Aircraft, read_aircraft
 from tablegen.atmosphere import G0, isa
 from tablegen.errors import InputRangeError, UserError
+from tablegen.files import MAX_CONFIG_BYTES, file_kind, input_problem, open_problem, read_input, read_toml
 from tablegen.point import METRICS, N_HARMONICS, SOURCES, PointSettings, table_point, thickness_field
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.table import (
@@ -184,6 +184,9 @@ def resolve_grid_path(grid: str | Path) -> Path:
         if shipped.is_file():
             return shipped
     names = ", ".join(sorted(q.stem for q in GRID_DIR.glob("*.toml"))) if GRID_DIR.is_dir() else ""
+    if os.path.lexists(p):  # a FIFO, a directory, a device: said what it is (stat only, nothing opened)
+        raise InputRangeError(f"--grid: {str(grid)!r} {input_problem(p)}; expected a TOML grid file or one of: "
+                              f"{names}")  # fmt: skip
     raise InputRangeError(f"--grid: {str(grid)!r} is neither a grid file nor a shipped grid name; expected a "
                           f"TOML file or one of: {names}")  # fmt: skip
 
@@ -274,13 +277,7 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     """
     p = resolve_grid_path(path)
     where = f"grid {p}"
-    try:
-        text = p.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputRangeError(f"{where}: cannot be read ({exc}); expected a UTF-8 TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputRangeError(f"{where}: not valid TOML ({exc})") from None
+    data, text = read_toml("--grid", p, expected="a TOML grid file", error=InputRangeError)
     _unknown(where, data, _TOP_KEYS)
     name = data.get("name", p.stem)
     if not isinstance(name, str) or not name:
@@ -728,8 +725,8 @@ def _prepare_manifest(parts: Path, want: dict) -> None:
 def _check_manifest(parts: Path, want: dict) -> None:
     path = parts / MANIFEST
     try:
-        have = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
+        have = json.loads(read_input("--out", path, expected="the manifest", max_bytes=MAX_CONFIG_BYTES))
+    except (UserError, ValueError, RecursionError, MemoryError):
         raise InputRangeError(f"--out: work folder {str(parts)!r} has no readable {MANIFEST}; expected the parts "
                               "of an unfinished build (rerun with --force to discard the folder)") from None
     if not isinstance(have, dict):
@@ -764,38 +761,58 @@ def _lock(parts: Path):
         except OSError as exc:
             raise InputRangeError(f"--out: cannot create the work folder {str(parts)!r} ({exc.strerror}); "
                                   "expected a writable directory") from None  # fmt: skip
+        fd = _open_lock(path)
         try:
-            fh = open(path, "a")
-        except OSError as exc:
-            raise InputRangeError(f"--out: cannot open the work folder's lock file {str(path)!r} ({exc.strerror}); "
-                                  "expected a file tablegen build can create there (remove what is in its place, "
-                                  "or rerun elsewhere)") from None  # fmt: skip
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            fh.close()
+            os.close(fd)
             raise InputRangeError(f"--out: another build is running on {str(parts)!r}; expected one build per "
                                   "output (nothing was changed; wait for it, or stop it first)") from None  # fmt: skip
         try:
-            same = os.path.samestat(os.stat(path), os.fstat(fh.fileno()))
+            same = os.path.samestat(os.stat(path), os.fstat(fd))
         except OSError:
             same = False
         if same:
             break
-        fh.close()
+        os.close(fd)
     else:
         raise InputRangeError(f"--out: the work folder {str(parts)!r} was removed again and again while its lock "
                               "was taken; expected one build per output")  # fmt: skip
     try:
         yield
     finally:
-        fh.close()
+        os.close(fd)
+
+
+def _open_lock(path: Path) -> int:
+    """The lock file, created if missing, opened without blocking (``O_NONBLOCK``: a FIFO in its place is not
+    waited on) and refused with one line unless it is a regular file."""
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags, 0o666)
+    except OSError as exc:
+        why = open_problem(exc)
+        if why.startswith("cannot be opened"):
+            why = f"cannot be opened or created ({exc.strerror})"
+    else:
+        try:
+            why = file_kind(os.fstat(fd).st_mode)
+        except OSError as exc:
+            why = f"cannot be read ({exc.strerror})"
+        if why is not None:
+            os.close(fd)
+    if why is not None:
+        raise InputRangeError(f"--out: the work folder's lock file {str(path)!r} {why}; expected a regular file "
+                              "tablegen build creates there (remove what is in its place, or rerun elsewhere)")
+    return fd
 
 
 # ------------------------------------------------------------------------------------------------ the table
 
 
 def _is_complete_table(path: Path) -> bool:
+    if input_problem(path) is not None:  # a FIFO is never opened (h5py would wait for a writer)
+        return False
     try:
         import h5py
 
@@ -994,6 +1011,9 @@ def _check_out(out: Path) -> None:
         raise InputRangeError(f"--out: {str(out)!r}; expected a file name ending in .h5")
     if out.is_dir():
         raise InputRangeError(f"--out: {str(out)!r} is a directory; expected a file name in it")
+    if out.exists() and (why := input_problem(out)) is not None:  # a FIFO, a device: never read nor replaced
+        raise InputRangeError(f"--out: {str(out)!r} {why}; expected a new file name, or a table (.h5) to "
+                              "overwrite with --force")  # fmt: skip
     parent = out.parent
     if not parent.exists() and parent.parent.is_dir():  # e.g. tables/ in a fresh checkout: one level is made
         with contextlib.suppress(OSError):
@@ -1024,8 +1044,7 @@ def build_table(
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     t_start = time.perf_counter()
     apath = Path(aircraft_path)
-    aircraft = load_aircraft(apath)
-    aircraft_text = apath.read_text(encoding="utf-8")
+    aircraft, aircraft_text = read_aircraft(apath)  # one read: the text hashed and stored is the one validated
     grid = load_grid(grid_path, aircraft)
     if workers is not None and (isinstance(workers, bool) or not 1 <= int(workers) <= 1024):
         raise InputRangeError(f"--workers: {workers}; expected 1..1024 processes")

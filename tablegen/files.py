@@ -19,6 +19,15 @@ was and ends in one line naming the option, the path and the reason. A symlink k
 which receives the new content; an existing file keeps its permissions. A process killed while writing leaves
 at most the hidden temporary file, never a truncated output.
 
+Input files: every file a command reads by name (the table, the aircraft, grid, manoeuvre, microphone and service
+files, the build's lock, unit files and manifest) is checked to be a regular file before it is read
+(:func:`regular_file` by ``stat``; :func:`read_input` opens it with ``O_NONBLOCK`` and checks the open file), so a
+FIFO, a directory or a device is refused with one line naming the path and what it is, never waited on.
+:func:`read_toml` is the one TOML reader of both programs: a regular file of at most :data:`MAX_CONFIG_BYTES`,
+UTF-8 (a byte-order mark is skipped), valid TOML nested at most :data:`MAX_CONFIG_DEPTH` levels; anything else
+(tomllib's errors, a ``RecursionError`` on thousands of nested brackets, ``MemoryError``) is one line naming the
+option, the file and the reason.
+
 Standard output: :func:`guarded_stdout` (around the command in both programs' ``main``) probes it with a
 zero-byte write before the work, and turns a write failure (EPIPE, ENOSPC, ...) into :class:`OutputError`:
 one line on stderr and exit code 2, instead of a traceback or a silent exit 0.
@@ -36,7 +45,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from tablegen.errors import InputRangeError
+from tablegen.errors import ConfigError, InputRangeError, UserError
 
 
 class OutputError(InputRangeError):
@@ -296,6 +305,152 @@ def output_dir(name: str, path, *, inputs=()) -> Path:
         raise OutputError(f"{name}: cannot make the folder {text!r}: {_reason(exc)}") from None
     _probe_directory(name, text, p / "probe")
     return p
+
+
+# ----------------------------------------------------------------------------------------------------------
+# input files
+#: The largest configuration file (TOML) read [bytes]: the shipped files are at most a few kB.
+MAX_CONFIG_BYTES = 1 << 20
+#: The deepest nesting of tables and arrays in a configuration file (the shipped files use at most 4).
+MAX_CONFIG_DEPTH = 32
+
+#: What a path that is not a regular file is, by its ``stat`` type.
+_KINDS = ((stat.S_ISDIR, "is a directory"), (stat.S_ISFIFO, "is a FIFO (named pipe), not a regular file"),
+          (stat.S_ISCHR, "is a character device, not a regular file"),
+          (stat.S_ISBLK, "is a block device, not a regular file"),
+          (stat.S_ISSOCK, "is a socket, not a regular file"))
+
+
+def file_kind(mode: int) -> str | None:
+    """``None`` for a regular file's ``st_mode``, else what it is (``"is a FIFO (named pipe), not a regular file"``)."""
+    if stat.S_ISREG(mode):
+        return None
+    for test, what in _KINDS:
+        if test(mode):
+            return what
+    return "is not a regular file"
+
+
+def open_problem(exc: OSError) -> str:
+    """What an ``OSError`` of ``os.open``/``os.stat`` says about a path read as a file ("is a directory", ...)."""
+    if isinstance(exc, FileNotFoundError):
+        return "is not a file (no such file)"
+    if isinstance(exc, NotADirectoryError):
+        return "is not a file (a part of the path is not a directory)"
+    if isinstance(exc, IsADirectoryError):
+        return "is a directory"
+    if isinstance(exc, PermissionError):
+        return "cannot be read (permission denied)"
+    return f"cannot be opened ({_reason(exc)})"
+
+
+def input_problem(path) -> str | None:
+    """Why ``path`` cannot be read as a regular file (``"is a FIFO ..."``, ``"is not a file (no such file)"``), or
+    None; by ``stat`` (symlinks followed), so nothing is opened and nothing blocks."""
+    try:
+        return file_kind(os.stat(path).st_mode)
+    except OSError as exc:
+        return open_problem(exc)
+    except ValueError:  # a NUL byte in the name
+        return "is not a file name (it holds a NUL character)"
+
+
+def regular_file(name: str, path, *, expected: str, error: type[UserError] = InputRangeError) -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it is a regular file (symlinks followed); else ``error``:
+    ``NAME: 'PATH' is a FIFO (named pipe), not a regular file; expected EXPECTED`` (exit code 2 in the CLIs)."""
+    text = os.fspath(path)
+    shown = shown_path(text)  # a huge name shortened
+    why = input_problem(text)
+    if why is not None:
+        raise error(f"{name}: {shown} {why}; expected {expected}")
+    return Path(text)
+
+
+def read_input(name: str, path, *, expected: str, error: type[UserError] = InputRangeError,
+               max_bytes: int | None = None) -> bytes:
+    """The content of the regular file ``path``: opened without blocking (``O_NONBLOCK``: a FIFO without a
+    writer never hangs), checked on the open file (``fstat``) before it is read, at most ``max_bytes``;
+    anything else raises ``error`` with one line as :func:`regular_file` does."""
+    text = os.fspath(path)
+    shown = shown_path(text)  # a huge name shortened
+    try:
+        fd = os.open(text, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise error(f"{name}: {shown} {open_problem(exc)}; expected {expected}") from None
+    except ValueError:
+        raise error(f"{name}: {shown} is not a file name (it holds a NUL character); expected {expected}") from None
+    try:
+        st = os.fstat(fd)
+        why = file_kind(st.st_mode)
+        if why is not None:
+            raise error(f"{name}: {shown} {why}; expected {expected}")
+        if max_bytes is not None and st.st_size > max_bytes:
+            raise error(f"{name}: {shown} is {st.st_size} bytes, more than the {max_bytes} bytes a file read here "
+                        f"may have; expected {expected}")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read() if max_bytes is None else fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise error(f"{name}: {shown} cannot be read ({_reason(exc)}); expected {expected}") from None
+    finally:
+        os.close(fd)
+    if max_bytes is not None and len(data) > max_bytes:  # grew after the fstat
+        raise error(f"{name}: {shown} is more than the {max_bytes} bytes a file read here may have; expected "
+                    f"{expected}")
+    return data
+
+
+def _depth(value, limit: int) -> bool:
+    """Whether tables and arrays nest deeper than ``limit`` in a parsed TOML value (iterative: no recursion)."""
+    stack = [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict):
+            items = v.values()
+        elif isinstance(v, list):
+            items = v
+        else:
+            continue
+        if d >= limit:
+            return True
+        stack.extend((x, d + 1) for x in items if isinstance(x, dict | list))
+    return False
+
+
+def parse_toml(where: str, text: str, *, error: type[UserError] = ConfigError) -> dict:
+    """``tomllib.loads(text)``; every failure is one ``error`` line ``WHERE: not valid TOML (...)`` (a
+    ``RecursionError`` on deep nesting, a ``MemoryError``, tomllib's own errors), and so is a document nested
+    deeper than :data:`MAX_CONFIG_DEPTH`. ``where`` names the file (``"--config: service.toml"``)."""
+    import tomllib
+
+    too_deep = (f"{where}: tables and arrays nested more than {MAX_CONFIG_DEPTH} levels deep; expected a "
+                "configuration file (the shipped ones nest at most 4)")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise error(too_deep) from None
+    except MemoryError:
+        raise error(f"{where}: not valid TOML (out of memory while parsing it)") from None
+    if _depth(data, MAX_CONFIG_DEPTH):
+        raise error(too_deep)
+    return data
+
+
+def read_toml(name: str, path, *, expected: str = "a TOML file", error: type[UserError] = ConfigError,
+              max_bytes: int = MAX_CONFIG_BYTES) -> tuple[dict, str]:
+    """Read a configuration file given by the option ``name``: ``(data, text)``. The file must be a regular file
+    (:func:`read_input`) of at most ``max_bytes``, UTF-8 text (a leading byte-order mark is dropped) and valid
+    TOML (:func:`parse_toml`); otherwise one ``error`` line naming the option, the file and the reason."""
+    data = read_input(name, path, expected=expected, error=error, max_bytes=max_bytes)
+    where = f"{name}: {os.fspath(path)}"
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{where}: byte 0x{exc.object[exc.start]:02x} at offset {exc.start} is not UTF-8; expected "
+                    f"{expected} (UTF-8 text)") from None
+    text = text.removeprefix("\ufeff")
+    return parse_toml(where, text, error=error), text
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -38,12 +38,12 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from tablegen import files
 from tablegen.aircraft import _AIRFRAME_SPEC, _ROTOR_SPEC, TIP_SPEED_RANGE, Aircraft, _param
 from tablegen.errors import ConfigError
 from tablegen.units import KT
@@ -156,21 +156,11 @@ def _numbers(where, value, lo, hi, unit) -> list[float]:
 
 
 def read_toml(path: str | Path, option: str, example: str) -> tuple[Path, dict]:
-    """Read a UTF-8 TOML file given by the command-line ``option``; a missing, unreadable, non-UTF-8 or
-    non-TOML file is a ConfigError naming the option or the file."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{option}: {str(path)!r} is not a file; expected e.g. {example}")
-    try:
-        return p, tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p.name}: byte 0x{exc.object[exc.start]:02x} at offset {exc.start} is not UTF-8; "
-                          "expected a UTF-8 TOML text file") from None
-    except OSError as exc:
-        raise ConfigError(f"{option}: {str(path)!r} cannot be read ({exc.strerror or exc}); expected a readable "
-                          "TOML file") from None
+    """Read a UTF-8 TOML file given by the command-line ``option`` (:func:`tablegen.files.read_toml`): a missing
+    file, one that is not a regular file (a FIFO, a directory, a device), too large, unreadable, not UTF-8, not
+    TOML or nested too deeply is a ConfigError naming the option and the file."""
+    data, _ = files.read_toml(option, path, expected=f"a TOML file such as {example}")
+    return Path(path), data
 
 
 #: Keys of a manoeuvre file: top level, [initial], [controls.<name>] and an [aircraft] parameter.

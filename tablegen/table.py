@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from tablegen.errors import InputRangeError, TableError
+from tablegen.files import input_problem
 
 __all__ = [
     "FORMAT",
@@ -348,8 +349,9 @@ class Table:
         name = str(path)
         if not self.path.exists():
             raise TableError(f"table {name!r}: no such file; expected a Q-SAM table (.h5) written by tablegen build")
-        if self.path.is_dir():
-            raise TableError(f"table {name!r}: is a directory; expected a Q-SAM table file (.h5)")
+        why = input_problem(self.path)  # by stat: a FIFO is never opened (h5py would wait for a writer forever)
+        if why is not None:
+            raise TableError(f"table {name!r}: {why}; expected a Q-SAM table file (.h5)")
         if not isinstance(cache_bytes, int | np.integer) or cache_bytes < 0:
             raise InputRangeError(f"cache_bytes: {cache_bytes!r}; expected an integer >= 0 [bytes]")
         try:
