@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from tablegen.aircraft import DEFAULT_AIRCRAFT
 
@@ -55,8 +56,11 @@ def run(args) -> int:
     from tablegen.files import output
 
     # the output checked before any work like every other output (not an input, a directory that takes a new
-    # file); the assembled table is still renamed into place by build_table
-    output("--out", args.out, inputs=[("--aircraft", args.aircraft), ("--grid", args.grid)], example="table.h5")
+    # file); the assembled table is still renamed into place by build_table, whose own checks (the suffix, a
+    # missing folder made one level deep, as tables/ in a fresh checkout) come first
+    out = Path(args.out)
+    if out.suffix.lower() in (".h5", ".hdf5") and out.parent.is_dir():
+        output("--out", args.out, inputs=[("--aircraft", args.aircraft), ("--grid", args.grid)], example="table.h5")
     if args.workers is not None and args.scheduler is None:
         cpus = max_worker_processes()
         if not 1 <= args.workers <= cpus:
