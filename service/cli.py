@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(args, int):
         return args
     if not getattr(args, "func", None):
-        parser.print_help()
+        parse_guarded(parser, ["--help"], "qsam")  # the help, into a stdout that cannot take it: one line
         return 2
     from tablegen.errors import one_line_warnings
 

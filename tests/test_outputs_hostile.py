@@ -416,3 +416,14 @@ def test_help_and_version_into_a_full_stdout_are_one_line_and_exit_2(argv):
     assert "stdout" in line and ENOSPC in line, line
     ok = run(argv[0], *argv[1:], timeout=60)  # the same into a pipe: the text and exit 0
     assert ok.returncode == 0 and ok.stdout.strip(), ok
+
+
+@pytest.mark.parametrize("prog", ["tablegen", "qsam"])
+def test_no_command_into_a_full_stdout_is_one_line_and_exit_2(prog):
+    """Without a command both programs print the help and exit 2; into /dev/full the help was lost silently."""
+    with open("/dev/full", "w") as full:
+        p = run(prog, stdout=full, timeout=60)
+    line = one_line(p)
+    assert "stdout" in line and ENOSPC in line, line
+    ok = run(prog, timeout=60)
+    assert ok.returncode == 2 and "usage:" in ok.stdout, ok
