@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import os
 import sys
 import time
 from importlib.metadata import PackageNotFoundError, version
@@ -204,6 +205,14 @@ def run_replay(args) -> int:
         raise InputRangeError(f"--rate: {args.rate:g} Hz; expected more than 0 and at most {MAX_REPLAY_RATE_HZ:g} Hz")
     if args.system_id is not None and not 1 <= args.system_id <= 255:
         raise InputRangeError(f"--system-id: {args.system_id}; expected a MAVLink system id 1..255")
+    try:  # a log name that cannot even be inspected (too long, a symlink loop, no permission): one line, LOG
+        os.stat(args.log)
+    except (FileNotFoundError, NotADirectoryError, ValueError):
+        pass  # the log reader names these
+    except OSError as exc:
+        from tablegen.files import path_error_line
+
+        raise InputRangeError(path_error_line(exc, [("LOG", args.log)]) or f"LOG: {exc}") from None
     config_path = args.config or _default_config()
     inputs = [("LOG", args.log), ("--table", args.table), ("--config", config_path)]
     out = _check_output("--out", args.out, ".csv", inputs)

@@ -383,6 +383,7 @@ def test_an_input_name_too_long_is_one_line_naming_the_option(tmp_path):
         ("qsam", ["replay", tmp_path / "no.tlog", "--table", tmp_path / "no.h5", "--config", long + ".toml", "--out",
                   tmp_path / "r.csv"], "--config"),
         ("qsam", ["run", "--config", long + ".toml"], "--config"),
+        ("qsam", ["replay", long + ".tlog", "--table", tmp_path / "no.h5", "--out", tmp_path / "r.csv"], "LOG"),
         ("qsam", ["demo", "--table", long + ".h5", "--out-dir", tmp_path / "demo"], "--table"),
     ]
     for prog, argv, option in cases:
