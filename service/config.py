@@ -9,7 +9,10 @@ expressions) and ``[health]`` (Prometheus endpoint, logs).
 Degrees, knots and kPa only here, at the edge; :class:`ServiceConfig` is SI.
 
 Every problem (unknown key, wrong type, out-of-range value, missing key) raises
-:class:`tablegen.errors.ConfigError` with one line naming the key, the value and the expectation.
+:class:`tablegen.errors.ConfigError` with one line naming the key, the value and the expectation. The file is
+read by :func:`tablegen.files.read_toml` (a regular file of at most 1 MiB, UTF-8, TOML nested at most 32 levels);
+``[zenoh]`` key expressions and endpoints are checked by zenoh's rules (:func:`_key_problem`,
+:func:`_endpoint_problem`, and zenoh itself where it is installed) before anything is opened.
 """
 
 from __future__ import annotations
@@ -367,7 +370,7 @@ _HOST_PORT = ("tcp", "udp", "tls", "quic", "ws")
 _HOSTNAME = re.compile(r"[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?(\.[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?)*\.?")
 
 
-def _zenoh_reason(exc: BaseException) -> str:
+def zenoh_reason(exc: BaseException) -> str:
     """zenoh's own error text, first line, without the source locations of the zenoh build it carries."""
     text = (str(exc).splitlines() or [type(exc).__name__])[0]
     m = re.search(r'msg: "(.*?)"', text)
@@ -416,7 +419,7 @@ def _zenoh_key_error(key: str) -> str | None:
     try:
         zenoh.KeyExpr(key)
     except Exception as exc:  # zenoh.ZError
-        return _zenoh_reason(exc)
+        return zenoh_reason(exc)
     return None
 
 
@@ -506,7 +509,7 @@ def _zenoh_endpoint_error(ep: str, key: str) -> str | None:
     try:
         zenoh.Config().insert_json5(key, json.dumps([ep]))
     except Exception as exc:  # zenoh.ZError
-        return _zenoh_reason(exc)
+        return zenoh_reason(exc)
     return None
 
 
