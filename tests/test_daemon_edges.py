@@ -227,3 +227,11 @@ def test_a_signal_during_start_up_stops_the_daemon_cleanly(replay_table, tmp_pat
             if proc.poll() is None:
                 proc.kill()
             err.close()
+
+
+def test_a_zenoh_endpoint_it_cannot_listen_on_is_one_line_without_zenohs_build_paths(replay_table, tmp_path):
+    cfg = tmp_path / "service.toml"
+    cfg.write_text(CONFIG + '\n[zenoh]\nlisten = ["tcp/10.255.255.1:7447"]\n')  # not an address of this machine
+    p = qsam("run", "--config", str(cfg), "--table", str(replay_table), "--mavlink", "", timeout=60)
+    line = _one_line(p, "zenoh", "tcp/10.255.255.1:7447")
+    assert ".cargo" not in line and ".rs:" not in line, line

@@ -42,8 +42,10 @@ class ZenohLink:
         try:
             self.session = zenoh.open(session_config(settings))
         except zenoh.ZError as exc:
+            from service.config import zenoh_reason
+
             raise InputRangeError(f"zenoh: cannot open the session on listen {list(settings.listen)}, connect "
-                                  f"{list(settings.connect)}: {str(exc).splitlines()[0]}; expected free local "
+                                  f"{list(settings.connect)}: {zenoh_reason(exc)}; expected free local "
                                   "endpoints ([zenoh] listen)") from None
         p = settings.prefix
         self.keys = {k: f"{p}/{k}" for k in ("prediction", "advisory", "status", "sphere", "alive")}
