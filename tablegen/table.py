@@ -42,6 +42,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import threading
 import time
 import warnings
@@ -347,7 +348,7 @@ class Table:
 
         self.path = Path(path)
         name = str(path)
-        if not self.path.exists():
+        if not self.path.exists() and not os.path.lexists(self.path):  # (a symlink loop: input_problem says so)
             raise TableError(f"table {name!r}: no such file; expected a Q-SAM table (.h5) written by tablegen build")
         why = input_problem(self.path)  # by stat: a FIFO is never opened (h5py would wait for a writer forever)
         if why is not None:

@@ -330,3 +330,15 @@ def test_wildcard_state_keys_and_a_nested_prefix_are_accepted(tmp_path):
         cfg = service_config(tmp_path, extra=f'state_key = "{state_key}"\nprefix = "{prefix}"\n')
         z = load_service_config(cfg).zenoh
         assert (z.state_key, z.prefix) == (state_key, prefix)
+
+
+def test_a_table_that_is_a_symlink_loop_is_named_so(tmp_path):
+    """A symlink loop given as the table: one line that says so (it said "no such file")."""
+    from tests.conftest import run_cli
+
+    (tmp_path / "a.h5").symlink_to(tmp_path / "b.h5")
+    (tmp_path / "b.h5").symlink_to(tmp_path / "a.h5")
+    p = run_cli("info", str(tmp_path / "a.h5"))
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert "symbolic links" in lines[0] and "no such file" not in lines[0], lines[0]
