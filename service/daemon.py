@@ -285,6 +285,10 @@ class Daemon:
         sysid = cfg.mavlink.system_id or 1
         if cfg.health.prometheus_port:  # first: a busy port is refused before any link opens
             self.prometheus_port = self.health.serve_prometheus(cfg.health.prometheus_port)
+        if "csv" in cfg.sinks:  # and a CSV file that cannot be written
+            from service.outputs.csv_sink import CsvSink
+
+            self.csv = CsvSink(cfg.csv_path, self.pipe.names, cfg.output_rate_hz)
         if self.mavlink_url:
             self.mav_conn = mavlink_link.connect(self.mavlink_url, sysid)
             self.mav_in = mavlink_link.MavlinkInput(self.mav_conn, self.health, self._handle_direct,
@@ -299,10 +303,6 @@ class Daemon:
             from service.outputs.zenoh_link import ZenohLink
 
             self.zenoh = ZenohLink(cfg.zenoh, self.ring, self.health)
-        if "csv" in cfg.sinks:
-            from service.outputs.csv_sink import CsvSink
-
-            self.csv = CsvSink(cfg.csv_path, self.pipe.names, cfg.output_rate_hz)
 
     # ------------------------------------------------------------------ the work loop
     def run(self) -> None:
@@ -635,6 +635,8 @@ def run_daemon(config, table_path=None, mavlink_url=None, gcs_url=None, stop_eve
 
     def stop(signum, _frame):
         log("signal", signal=signal.Signals(signum).name)
+        if daemon.stop_event.is_set() and not daemon.started:  # a second one while the start-up is stuck
+            raise SystemExit(128 + signum)
         daemon.stop_event.set()
 
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):  # SIGHUP: the terminal closed -- stop cleanly

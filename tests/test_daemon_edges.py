@@ -235,3 +235,15 @@ def test_a_zenoh_endpoint_it_cannot_listen_on_is_one_line_without_zenohs_build_p
     p = qsam("run", "--config", str(cfg), "--table", str(replay_table), "--mavlink", "", timeout=60)
     line = _one_line(p, "zenoh", "tcp/10.255.255.1:7447")
     assert ".cargo" not in line and ".rs:" not in line, line
+
+
+def test_a_fifo_as_the_csv_sink_is_refused_not_waited_on(replay_table, tmp_path):
+    """``[output] csv`` naming a FIFO: one line at start-up (its open would wait for a reader for ever)."""
+    import os
+
+    fifo = tmp_path / "rows.csv"
+    os.mkfifo(fifo)
+    cfg = _config(tmp_path)
+    cfg.write_text(cfg.read_text() + f'\n[output]\nsinks = ["csv"]\ncsv = "{fifo}"\n')
+    p = qsam("run", "--config", str(cfg), "--table", str(replay_table), "--mavlink", "", timeout=60)
+    _one_line(p, "output.csv", "FIFO")

@@ -88,6 +88,11 @@ class CsvSink:
         head = header(self.observers)
         if self.path.is_dir() or not self.path.parent.is_dir():
             raise OutputError(f"output.csv: {str(self.path)!r} is not a file in an existing directory")
+        if self.path.is_fifo() or self.path.is_socket():  # a FIFO's open would wait for a reader for ever
+            from tablegen.files import file_kind
+
+            raise OutputError(f"output.csv: {str(self.path)!r} {file_kind(self.path.stat().st_mode)}; expected a "
+                              "regular file (the daemon appends to it) or a device")
         existing = None
         if self.path.is_file() and self.path.stat().st_size > 0:
             try:
