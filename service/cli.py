@@ -20,9 +20,6 @@ import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from tablegen.errors import UserError
-from tablegen.files import guarded_stdout
-
 
 def _version() -> str:
     try:
@@ -100,35 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from tablegen.files import arg_options, parse_guarded, path_error_line
+    from tablegen.files import run_command
 
-    parser = build_parser()
-    args = parse_guarded(parser, sys.argv[1:] if argv is None else argv, "qsam")
-    if isinstance(args, int):
-        return args
-    if not getattr(args, "func", None):
-        parse_guarded(parser, ["--help"], "qsam")  # the help, into a stdout that cannot take it: one line
-        return 2
-    from tablegen.errors import one_line_warnings
-
-    one_line_warnings(f"qsam {args.command}")
-    try:
-        # a standard output that cannot be written: one line, exit 2 (tablegen.files); the daemon writes its
-        # log to stderr only, so its stdout is not probed
-        with guarded_stdout(probe=args.command != "run"):
-            return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"qsam {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission): one line
-        line = path_error_line(exc, arg_options(parser, args))
-        if line is None:
-            raise
-        print(f"qsam {args.command}: error: {line}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT
-        print(f"qsam {args.command}: interrupted", file=sys.stderr)
-        return 130
+    # the daemon writes its log to stderr only, so its stdout is not probed
+    return run_command(build_parser(), sys.argv[1:] if argv is None else argv, "qsam",
+                       probe_stdout=lambda args: args.command != "run")
 
 
 def _check_output(name: str, path, suffix: str | None = None, inputs=()):

@@ -15,8 +15,7 @@ import sys
 
 from tablegen import __version__
 from tablegen.commands import COMMANDS
-from tablegen.errors import UserError
-from tablegen.files import arg_options, guarded_stdout, parse_guarded, path_error_line
+from tablegen.files import run_command
 
 #: Sub-commands on a built table (``tablegen info``, ``tablegen plot``), registered after ``COMMANDS``.
 TABLE_COMMANDS = ("info", "plot")
@@ -62,31 +61,8 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parse_guarded(parser, _join_negative_values(list(sys.argv[1:] if argv is None else argv)), "tablegen")
-    if isinstance(args, int):
-        return args
-    if not getattr(args, "func", None):
-        parse_guarded(parser, ["--help"], "tablegen")  # the help, into a stdout that cannot take it: one line
-        return 2
-    from tablegen.errors import one_line_warnings
-
-    one_line_warnings(f"tablegen {args.command}")
-    try:
-        with guarded_stdout():  # a standard output that cannot be written: one line, exit 2 (tablegen.files)
-            return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"tablegen {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission): one line
-        line = path_error_line(exc, arg_options(parser, args))
-        if line is None:
-            raise
-        print(f"tablegen {args.command}: error: {line}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's code for SIGINT (a build resumes where it stopped)
-        print(f"tablegen {args.command}: interrupted", file=sys.stderr)
-        return 130
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
+    return run_command(build_parser(), argv, "tablegen")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -567,6 +567,38 @@ def parse_guarded(parser, argv, prog: str):
                 _silence(real, fd)
 
 
+def run_command(parser, argv, prog: str, *, probe_stdout=lambda args: True) -> int:
+    """Both programs' ``main``: parse ``argv`` (:func:`parse_guarded`), run the chosen command under
+    :func:`guarded_stdout` (probed unless ``probe_stdout(args)`` is false) with one-line warnings, and turn
+    what a user can cause into one line on stderr: a :class:`UserError` or a path that cannot be inspected
+    (exit code 2), Ctrl-C (``PROG CMD: interrupted``, 130). Returns the exit code."""
+    from tablegen.errors import UserError, one_line_warnings
+
+    args = parse_guarded(parser, argv, prog)
+    if isinstance(args, int):
+        return args
+    if not getattr(args, "func", None):
+        parse_guarded(parser, ["--help"], prog)  # the help, into a stdout that cannot take it: one line
+        return 2
+    where = f"{prog} {args.command}"
+    one_line_warnings(where)
+    try:
+        with guarded_stdout(probe=probe_stdout(args)):
+            return int(args.func(args) or 0)
+    except UserError as exc:
+        print(f"{where}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission): one line
+        line = path_error_line(exc, arg_options(parser, args))
+        if line is None:
+            raise
+        print(f"{where}: error: {line}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # Ctrl-C: the shell's code for SIGINT (a table build resumes where it stopped)
+        print(f"{where}: interrupted", file=sys.stderr)
+        return 130
+
+
 def arg_options(parser, args) -> list:
     """``(option, value)`` of every option and positional of the parsed ``args`` (the chosen sub-command's
     included), the option named as the user writes it (``--out``, ``FILE``), for :func:`path_error_line`."""
