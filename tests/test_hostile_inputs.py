@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import REPO, free_ports, run_cli
+from tests.test_build import TINY_POINT
 from tests.test_replay import CONFIG, qsam
 
 #: A hang is what these tests catch: the subprocess is killed after this long and the test fails.
@@ -29,18 +30,7 @@ name = "tiny"
 mu = [0.1, 0.25]
 alpha_tpp_deg = [-3.0, 4.5]
 ct_over_nominal = [0.8, 1.3]
-[point]
-sphere_step_deg = 30
-n_tau_thickness = 64
-n_t_thickness = 256
-n_tau_loading = 64
-n_t_loading = 256
-n_tau_bvi = 64
-n_t_bvi = 256
-n_span_thickness = 4
-n_span_loads = 6
-n_chord = 2
-"""
+""" + TINY_POINT
 
 
 def one_line(p) -> str:

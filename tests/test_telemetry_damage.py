@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import REPO
+from tests.test_telemetry import _real as _telemetry_real
 
-LOGS = REPO.parent / "shared" / "flightlogs"
 #: Samples within this of a damaged record's intact time may differ [s] (the issue's acceptance).
 NEAR_S = 1.0
 #: Corruptions per damaged copy (the issue's acceptance), and damaged copies per log.
@@ -37,12 +37,8 @@ EPOCH_S = 1e8
 
 
 def _real(name):
-    path = LOGS / name
-    if not path.is_file():
-        pytest.skip(f"recorded flight logs not found: expected {path} (a shared/flightlogs folder next to the "
-                    "repository root)")
-    if name.endswith(".ulg"):
-        pytest.importorskip("pyulog")
+    """tests/test_telemetry.py's real log (skipped where absent), and pymavlink for a tlog."""
+    path = _telemetry_real(name)
     if name.endswith(".tlog"):
         pytest.importorskip("pymavlink")
     return path
