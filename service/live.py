@@ -280,7 +280,6 @@ class LiveState:
         self.series: dict[str, _Series] = {}
         self._prio: dict[str, int] = {}
         self._last_kind: dict[str, float] = {}
-        self._seg_max = -math.inf
         self._carried = math.nan
         self._sender = SenderClock()
         self._pending: deque = deque()
@@ -402,14 +401,13 @@ class LiveState:
         elif verdict != "ok":
             self.counters[verdict] += 1
             return None
-        self._seg_max = max(self._seg_max, t)
         prev = self._last_kind.get(kind)
         if prev is not None and t <= prev:
             self.counters["time_backwards" if t < prev else "duplicate_time"] += 1
             return None
         self._last_kind[kind] = t
         self._carried = t
-        self.clock = self._seg_max
+        self.clock = self._sender.latest  # the latest time believed
         return t
 
     # ------------------------------------------------------------------ samples out
