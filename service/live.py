@@ -40,7 +40,7 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from service.pipeline import REQUIRED
-from service.state import AIR_TEMPERATURE_RANGE, ALIGNS, SAME_TIME_S, TIMEOUTS, pressure_altitude
+from service.state import AIR_TEMPERATURE_RANGE, ALIGNS, MAX_HOLD_TIMEOUTS, SAME_TIME_S, TIMEOUTS, pressure_altitude
 from service.telemetry._common import BACK_TOLERANCE_S, FORWARD_JUMP_S
 from service.telemetry.tlog import (
     COMPONENT_ID,
@@ -203,6 +203,8 @@ class _Series:
         if before is None:
             return math.nan, True
         t0, v0 = before
+        if t - t0 > MAX_HOLD_TIMEOUTS * timeout + SAME_TIME_S:
+            return math.nan, True
         if after is None:
             return v0, (t - t0) > timeout
         t1, v1 = after
@@ -230,6 +232,8 @@ class _Series:
             return math.nan, True
         t1, v1 = last
         age = t - t1
+        if age > MAX_HOLD_TIMEOUTS * timeout + SAME_TIME_S:
+            return math.nan, True
         v = v1
         if prev is not None:
             t0, v0 = prev

@@ -53,6 +53,10 @@ TIMEOUTS = {
 }
 #: Temperatures outside this range are not taken as air temperatures [K].
 AIR_TEMPERATURE_RANGE = (180.0, 340.0)
+#: A value is held (or followed) at most this many of its stream's timeouts after its latest sample; later it is
+#: not known (NaN), not only stale: a last position or attitude is never carried through a long silence or a
+#: damaged stretch of a log as if it were a measurement (docs/service.md §6).
+MAX_HOLD_TIMEOUTS = 10.0
 SOURCES = ("measured", "derived", "default", "missing")
 #: How inputs are brought to the state's times (:func:`_resample`); the live daemon's default is causal.
 ALIGNS = ("interpolate", "extrapolate", "latest")
@@ -158,7 +162,7 @@ def _resample(ts, vs, grid, timeout, angle=False, align="interpolate", strict=Fa
         stale = before | (age > timeout)
     else:
         raise ValueError(f"align: {align!r}; expected one of {ALIGNS}")
-    v[before] = np.nan
+    v[before | (age > MAX_HOLD_TIMEOUTS * timeout + SAME_TIME_S)] = np.nan
     if angle:
         v = np.angle(np.exp(1j * v))
     return v, stale

@@ -363,3 +363,40 @@ def test_a_silent_stream_goes_stale_on_the_receivers_clock_whatever_the_vehicle_
             fresh_until = 0.02 * k
     limit = TIMEOUTS["velocity_ned"] + WALL_SLACK_S
     assert fresh_until is not None and fresh_until <= limit + 0.02, fresh_until
+
+
+def test_a_value_is_not_held_beyond_ten_timeouts_in_replay_and_live_alike(tlog, tmp_path):
+    """A damaged or silent stretch of a log: a stream's last value is held (stale) at most MAX_HOLD_TIMEOUTS of
+    its timeouts, then it is not known (NaN), never carried on as if measured; the live state follows the same
+    rule, so it still equals the replay's with the same (causal) align. Here the vehicle's position messages
+    are cut out for 3.2 s of the 5 s cyclic climb while the attitude goes on (the velocity's timeout set to
+    0.15 s: a 1.5 s hold limit)."""
+    import struct
+
+    from service.state import MAX_HOLD_TIMEOUTS, build_state
+    from service.telemetry import read_log
+    from tablegen.aircraft import load_aircraft
+
+    msgs = _messages(tlog)
+    t0 = min(m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE") * 1e-3
+    cut = (t0 + 0.8, t0 + 4.0)
+    kept = [m for m in msgs if not (m.get_type() in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
+                                    and cut[0] <= m.time_boot_ms * 1e-3 <= cut[1])]  # fmt: skip
+    assert len(kept) < len(msgs)
+    gapped = tmp_path / "gapped.tlog"
+    gapped.write_bytes(b"".join(struct.pack(">Q", 1_000_000 + 1000 * k) + bytes(m.get_msgbuf())
+                                for k, m in enumerate(kept)))  # fmt: skip
+    tmo = {"velocity_ned": 0.15, "position_ned": 0.15}
+    st = build_state(read_log(gapped), aircraft=load_aircraft(), timeouts=tmo)
+    hold = MAX_HOLD_TIMEOUTS * 0.15
+    inside = (st.t > cut[0] + hold + 0.2) & (st.t < cut[1] - 0.2)
+    early = (st.t > cut[0] + 0.4) & (st.t < cut[0] + hold - 0.2)
+    assert inside.sum() > 40 and early.sum() > 40
+    assert np.isnan(st.u[inside]).all() and np.isnan(st.w[inside]).all()  # not known: nothing held this long
+    assert np.isfinite(st.u[early]).all() and st.stale("u")[early].all()  # held, stale, within the hold limit
+    assert np.isfinite(st.u[st.t > cut[1] + 0.3]).all()
+    for align in ("extrapolate", "latest"):  # live, as the replay with the same align (the first is stale)
+        _, samples = _live(kept, align=align, timeouts=tmo)
+        causal = build_state(read_log(gapped), aircraft=load_aircraft(), timeouts=tmo, align=align)
+        _assert_same_state(samples, causal, skip=1)
+        assert np.isnan([s.inputs["u"] for s, i in zip(samples, inside, strict=True) if i]).all()
