@@ -54,7 +54,6 @@ def main() -> None:
     ap.add_argument("--live", type=int, default=2000, help="live updates timed one by one (default 2000)")
     args = ap.parse_args()
 
-    import h5py
     from bench_table import rss_mb, write_table
 
     from service.config import load_service_config
@@ -71,10 +70,7 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="qsam-bench-"))
     table_path = tmp / "default-size.h5"
     t0 = time.perf_counter()
-    write_table(table_path)
-    with h5py.File(table_path, "r+") as f:
-        f.attrs["aircraft_name"] = "Bell 206B-3"
-        f.attrs["aircraft_toml"] = Path(DEFAULT_AIRCRAFT).read_text()
+    write_table(table_path, attrs={"aircraft_name": "Bell 206B-3", "aircraft_toml": Path(DEFAULT_AIRCRAFT).read_text()})
     print(f"synthetic default-size table written in {time.perf_counter() - t0:.1f} s "
           f"({table_path.stat().st_size / 1e6:.0f} MB)", flush=True)  # fmt: skip
 

@@ -58,8 +58,9 @@ def rss_mb() -> float:
     return math.nan
 
 
-def write_table(path: Path, with_harmonics: bool = True) -> None:
-    """A synthetic table: smooth levels (a dipole-like pattern that moves with the state) plus 0.3 dB noise."""
+def write_table(path: Path, with_harmonics: bool = True, attrs: dict | None = None) -> None:
+    """A synthetic table: smooth levels (a dipole-like pattern that moves with the state) plus 0.3 dB noise.
+    ``attrs`` overrides root attributes (e.g. ``aircraft_name``, ``aircraft_toml``) before the checksums."""
     mu = np.linspace(0.0, 0.4, N_MU)
     alpha = np.radians(np.linspace(-12.0, 12.0, N_ALPHA))
     ct = np.linspace(0.0020, 0.0050, N_CT)
@@ -75,7 +76,7 @@ def write_table(path: Path, with_harmonics: bool = True) -> None:
                      "reference_radius_m": 101.6, "density_kg_m3": 1.225, "speed_of_sound_m_s": 340.294,
                      "n_blades": 2, "bpf_hz": 13.0, "rotor_radius_m": 5.08, "tip_speed_m_s": 207.8,
                      "nominal_ct": 0.0033, "sources": ["total"], "metrics": METRICS, "n_harmonics": 40,
-                     "bands_json": "{}"}.items():  # fmt: skip
+                     "bands_json": "{}", **(attrs or {})}.items():  # fmt: skip
             a[k] = v
         for name, v, unit in (("mu", mu, "1"), ("alpha_tpp", alpha, "rad"), ("ct", ct, "1"), ("azimuth", az, "rad"),
                               ("elevation", el, "rad")):  # fmt: skip
