@@ -1,8 +1,9 @@
 """The flight state on one time grid, from a telemetry log's samples (docs/architecture.md §4, first step).
 
 :func:`build_state` samples a :class:`~service.telemetry.TelemetryLog` at a chosen rate (default: the
-attitude rate, at most 50 Hz) and returns a :class:`State`: numpy arrays in SI units and body axes (x nose,
-y starboard, z down; docs/frames.md). Every field says what it rests on:
+attitude rate in whole Hz, at most 50 Hz) at whole multiples of the step on the log's clock, and returns a
+:class:`State`: numpy arrays in SI units and body axes (x nose, y starboard, z down; docs/frames.md). Every
+field says what it rests on:
 
 - ``source``: ``"measured"`` (a logged quantity, resampled), ``"derived"`` (computed from measured ones),
   ``"default"`` (an assumption: calm air, ISA, the aircraft's nominal rotor speed) or ``"missing"`` (NaN);
@@ -188,6 +189,22 @@ class _Sampler:
         return self.log.streams[stream].source
 
 
+#: The state times are whole multiples of the state step; a sample within this fraction of a step of one counts
+#: as on it (the logs' millisecond clocks against a binary step).
+GRID_SNAP = 1e-6
+
+
+def _log_rate(median_interval: float, max_rate_hz: float) -> float:
+    """The state rate of a log [Hz]: its base stream's rate, 1 / median interval, rounded to a whole number of
+    Hz (to 0.1 Hz below 2 Hz) so that a log cut short or missing a few records keeps the same rate (a 10 Hz
+    attitude's median interval is 0.100 s in one stretch and 0.101 s in another), at most ``max_rate_hz``."""
+    if not median_interval > 0:
+        return max_rate_hz
+    rate = 1.0 / median_interval
+    rate = round(rate) if rate >= 2.0 else max(round(rate, 1), 0.1)
+    return float(min(rate, max_rate_hz))
+
+
 def _grid(log, rate_hz, max_rate_hz):
     base = None
     for name in ("attitude", "accel", "velocity_ned", "global_position"):
@@ -199,18 +216,23 @@ def _grid(log, rate_hz, max_rate_hz):
         raise TelemetryError(f"{log.path}: no attitude, accelerometer or velocity samples to build a state on; "
                              "expected a flight log with at least one of them")
     if rate_hz is None:
-        dt = base.median_interval
-        rate_hz = min(1.0 / dt if dt > 0 else max_rate_hz, max_rate_hz)
+        rate_hz = _log_rate(base.median_interval, max_rate_hz)
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise TelemetryError(f"rate_hz: {rate_hz} is not a positive rate [Hz]")
     spans = log.segments or [(float(base.t[0]), float(base.t[-1]))]
+    step = 1.0 / rate_hz
     parts, segs = [], []
     for k, (a, b) in enumerate(spans):
         sel = base.t[(base.t >= a) & (base.t <= b)]
         if len(sel) < 2:
             continue
-        g = np.arange(sel[0], sel[-1] + 0.5 / rate_hz, 1.0 / rate_hz)
-        g = g[g <= sel[-1] + 1e-9]
+        # whole multiples of the step on the log's own clock: which sample happens to come first (a lost or
+        # damaged first record, a cut log) moves no row
+        i0 = math.ceil(sel[0] / step - GRID_SNAP)
+        i1 = math.floor(sel[-1] / step + GRID_SNAP)
+        g = np.arange(i0, i1 + 1) * step
+        if not len(g):
+            continue
         parts.append(g)
         segs.append(np.full(len(g), k))
     if not parts:

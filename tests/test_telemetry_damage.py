@@ -592,3 +592,38 @@ def test_a_stream_lost_to_a_damaged_message_name_is_named_in_the_replay_summary(
     p = _qsam("replay", str(bad), "--table", str(replay_table), "--out", str(tmp_path / "b.csv"), "--quiet")
     line = next(ln for ln in p.stdout.splitlines() if ln.startswith("inputs: "))
     assert p.returncode == 0 and "MISSING: theta (no attitude in the log)" in line, p.stdout
+
+
+def _cut_log(log, drop_first: int = 0, keep_fraction: float = 1.0):
+    """``log`` with its first ``drop_first`` attitude samples lost (a damaged or missing first record) and
+    every stream cut at ``keep_fraction`` of its timeline (a log cut short)."""
+    import dataclasses
+
+    t_end = log.segments[0][0] + keep_fraction * (log.segments[-1][1] - log.segments[0][0])
+    streams = {}
+    for name, s in log.streams.items():
+        keep = s.t <= t_end
+        if name == "attitude":
+            keep[:drop_first] = False
+        streams[name] = dataclasses.replace(s, t=s.t[keep], fields={k: v[keep] for k, v in s.fields.items()})
+    segments = [(a, min(b, t_end)) for a, b in log.segments if a < t_end]
+    return dataclasses.replace(log, streams=streams, segments=segments)
+
+
+@pytest.mark.parametrize("log_file", list(FORMATS), indirect=True)
+def test_losing_the_first_records_or_the_end_of_a_log_moves_no_state_time(log_file):
+    """The replay's state times are whole multiples of its step on the log's clock, and its step the attitude
+    rate in whole Hz: a lost first attitude record, or a log cut short, leaves every other row at its time and
+    the rate as it was (the rows were anchored at the first attitude record and stepped by the median interval:
+    losing the first record moved every row by 1 ms, and a cut log's step went from 0.101 to 0.100 s)."""
+    from service.state import build_state
+    from service.telemetry import read_log
+
+    log = read_log(log_file)
+    intact = build_state(log)
+    for drop, keep in ((1, 1.0), (3, 1.0), (0, 0.55), (2, 0.3)):
+        st = build_state(_cut_log(log, drop, keep))
+        assert st.rate_hz == intact.rate_hz, (drop, keep)
+        k = np.searchsorted(intact.t, st.t - 1e-9)
+        assert np.all(k < len(intact.t)), (drop, keep)
+        np.testing.assert_allclose(st.t, intact.t[k], rtol=0, atol=1e-9, err_msg=f"{drop}, {keep}")
