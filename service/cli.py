@@ -286,7 +286,11 @@ def run_demo(args) -> int:
 
     table = Path(args.table) if args.table else out / "quick.h5"
     if args.table is None and not table.exists():
-        print(f"[1/3] building the quick table {table} (45 points; resumable: run the demo again if stopped)",
+        from tablegen.aircraft import load_aircraft
+        from tablegen.build import load_grid
+
+        n = load_grid("quick", load_aircraft()).n_points
+        print(f"[1/3] building the quick table {table} ({n} points; resumable: run the demo again if stopped)",
               flush=True)  # fmt: skip
         tablegen("build", "--grid", "quick", "--out", str(table))
     else:

@@ -394,13 +394,13 @@ def test_an_existing_output_is_not_overwritten_without_force(tiny, tmp_path, cap
 
 
 def test_shipped_grids_cover_the_documented_ranges(bell):
-    """configs/grids: quick (3 x 5 x 3) and default (mu 0-0.40, alpha_TPP -15..+15 deg, C_T 0.6-1.6 x nominal,
+    """configs/grids: quick (3 x 5 x 4) and default (mu 0-0.40, alpha_TPP -15..+15 deg, C_T 0.6-1.6 x nominal,
     at most 0.5 deg apart in alpha_TPP over the BVI peak 0..+5 deg), both at the default point settings."""
     from tablegen.build import load_grid
     from tablegen.point import PointSettings
 
     q = load_grid("quick", bell)
-    assert q.shape == (3, 5, 3) and q.settings == PointSettings()
+    assert q.shape == (3, 5, 4) and q.settings == PointSettings()
     d = load_grid("default", bell)
     assert d.settings == PointSettings()
     assert d.mu[0] == 0.0 and d.mu[-1] == pytest.approx(0.40)
