@@ -1,8 +1,8 @@
 """Benchmark: the table reader (tablegen.table) on a synthetic table of the default grid's size.
 
-Writes a table of the current format version, checksums included (docs/table-format.md), of 9 mu x 25 alpha_TPP
-x 5 C_T points x 72 x 37 directions into a temporary folder (levels of every metric, harmonics of the total),
-then measures in one process:
+Writes a table of the current format version (levels and harmonics as uint16 codes in dB, checksums included;
+docs/table-format.md), of 9 mu x 25 alpha_TPP x 5 C_T points x 72 x 37 directions into a temporary folder
+(levels of every metric, harmonics of the total), then measures in one process:
 
 - the time to open (and validate) it;
 - one look-up of 1,000 directions at one state with a cold cache (the 8 corner spheres read and
@@ -32,12 +32,17 @@ import h5py
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
+from tablegen.build import GZIP_LEVEL
 from tablegen.table import (
     CHECKSUM_ALGORITHM,
     CHECKSUM_GROUP,
     CHECKSUMS_ATTR,
+    ENCODING,
     FORMAT_VERSION,
     STATE_NAMES,
+    TOTAL_STEP_DB,
+    decode_sphere,
+    encode_sphere,
     header_digests,
     open_table,
     point_checksum,
@@ -76,16 +81,20 @@ def write_table(path: Path, with_harmonics: bool = True, attrs: dict | None = No
                      "reference_radius_m": 101.6, "density_kg_m3": 1.225, "speed_of_sound_m_s": 340.294,
                      "n_blades": 2, "bpf_hz": 13.0, "rotor_radius_m": 5.08, "tip_speed_m_s": 207.8,
                      "nominal_ct": 0.0033, "sources": ["total"], "metrics": METRICS, "n_harmonics": 40,
-                     "bands_json": "{}", **(attrs or {})}.items():  # fmt: skip
+                     "bands_json": "{}", "harmonic_sources": ["total"], **(attrs or {})}.items():  # fmt: skip
             a[k] = v
         for name, v, unit in (("mu", mu, "1"), ("alpha_tpp", alpha, "rad"), ("ct", ct, "1"), ("azimuth", az, "rad"),
                               ("elevation", el, "rad")):  # fmt: skip
             f.create_dataset(f"axes/{name}", data=v).attrs["unit"] = unit
         shape = (N_MU, N_ALPHA, N_CT, az.size, el.size)
         chunks = (1, 1, 1, az.size, el.size)
+        kw = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
+        enc = {"encoding": ENCODING, "step_db": TOTAL_STEP_DB, "offset_db": 0.0}
+        oaspl = np.zeros(shape)
         for mi, m in enumerate(METRICS):
-            ds = f.create_dataset(f"levels/total/{m}", shape=shape, dtype=np.float32, chunks=chunks,
-                                  compression="gzip", compression_opts=4, shuffle=True)  # fmt: skip
+            ds = f.create_dataset(f"levels/total/{m}", shape=shape, dtype=np.uint16, chunks=chunks, **kw)
+            ds.attrs.update({"unit": "dB", **enc})
+            crc = np.zeros(shape[:3], np.uint32)
             for i in range(N_MU):
                 for j in range(N_ALPHA):
                     for k in range(N_CT):
@@ -94,23 +103,23 @@ def write_table(path: Path, with_harmonics: bool = True, attrs: dict | None = No
                               + rng.normal(0.0, 0.3, A.shape))  # fmt: skip
                         lv[:, 0] = lv[0, 0]
                         lv[:, -1] = lv[0, -1]  # a pole is one point
-                        ds[i, j, k] = lv
-            crc = np.array([[[point_checksum(ds[i, j, k]) for k in range(N_CT)] for j in range(N_ALPHA)]
-                            for i in range(N_MU)], np.uint32)  # fmt: skip
+                        if mi == 0:
+                            oaspl[i, j, k] = lv
+                        ds[i, j, k] = z = encode_sphere(lv, TOTAL_STEP_DB)
+                        crc[i, j, k] = point_checksum(z)
             f.create_dataset(f"{CHECKSUM_GROUP}/levels/total/{m}", data=crc)
-        if with_harmonics:
-            ds = f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.float32, chunks=(*chunks, 40),
-                                  compression="gzip", compression_opts=4, shuffle=True)  # fmt: skip
-            h = np.arange(40)
-            for i in range(N_MU):
-                for j in range(N_ALPHA):
-                    base = f["levels/total/oaspl_db"][i, j]  # (n_ct, n_az, n_el)
-                    db = base[..., None] - 10.0 - 0.8 * h
-                    ds[i, j] = (4e-10 * 10.0 ** (0.1 * db)).astype(np.float32)
-        else:
-            ds = f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.float32, chunks=(*chunks, 40))
-        crc = np.array([[[point_checksum(ds[i, j, k]) for k in range(N_CT)] for j in range(N_ALPHA)]
-                        for i in range(N_MU)], np.uint32)  # fmt: skip
+        ds = f.create_dataset("harmonics/total", shape=(*shape, 40), dtype=np.uint16, chunks=(*chunks, 40),
+                              **(kw if with_harmonics else {}))  # fmt: skip
+        ds.attrs.update({"unit": "dB", **enc})
+        h = np.arange(40)
+        crc = np.zeros(shape[:3], np.uint32)
+        for i in range(N_MU):
+            for j in range(N_ALPHA):
+                for k in range(N_CT):
+                    z = encode_sphere(oaspl[i, j, k][..., None] - 10.0 - 0.8 * h if with_harmonics else
+                                      np.zeros((*A.shape, 40)), TOTAL_STEP_DB)  # fmt: skip
+                    ds[i, j, k] = z
+                    crc[i, j, k] = point_checksum(z)
         f.create_dataset(f"{CHECKSUM_GROUP}/harmonics/total", data=crc)
         s3 = (N_MU, N_ALPHA, N_CT)
         for name in STATE_NAMES:
@@ -187,7 +196,10 @@ def main() -> None:
     # --- baseline: RegularGridInterpolator over the whole dataset in memory
     t0 = time.perf_counter()
     with h5py.File(path, "r") as f:
-        data = f[f"levels/total/{metric}"][()].astype(np.float64)
+        z = f[f"levels/total/{metric}"][()]
+        data = np.zeros(z.shape)
+        for ijk in np.ndindex(z.shape[:3]):
+            data[ijk] = decode_sphere(z[ijk], TOTAL_STEP_DB)
     data = np.concatenate([data, data[:, :, :, :1]], axis=3)  # periodic azimuth: 360 deg = 0 deg
     axes = (t.mu, t.alpha_tpp, t.ct, np.append(t.azimuth, 2.0 * math.pi), t.elevation)
     rgi = RegularGridInterpolator(axes, data, method="linear")
@@ -207,6 +219,7 @@ def main() -> None:
     out = {
         "grid": [N_MU, N_ALPHA, N_CT, 72, 37],
         "file_mb": path.stat().st_size / 1e6,
+        "bytes_per_point": path.stat().st_size / (N_MU * N_ALPHA * N_CT),
         "write_s": t_write,
         "open_ms": t_open * 1e3,
         "level_1000_cold_ms": t_cold * 1e3,

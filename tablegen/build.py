@@ -56,14 +56,27 @@ from tablegen.aircraft import CONFIG_DIR, Aircraft, read_aircraft
 from tablegen.atmosphere import G0, isa
 from tablegen.errors import InputRangeError, UserError
 from tablegen.files import MAX_CONFIG_BYTES, file_kind, input_problem, open_problem, read_input, read_toml
-from tablegen.point import METRICS, N_HARMONICS, SOURCES, PointSettings, table_point, thickness_field
+from tablegen.point import METRICS, N_HARMONICS, SOURCES, Directions, PointSettings, table_point, thickness_field
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.table import (
+    CHECK_ATTR,
+    CHECK_GROUP,
+    CHECK_LIMITS_DB,
+    CHECK_LOUD_DB,
+    CHECK_METRICS,
     CHECKSUM_ALGORITHM,
     CHECKSUM_GROUP,
     CHECKSUMS_ATTR,
+    ENCODING,
     FORMAT,
     FORMAT_VERSION,
+    HARMONIC_SOURCES_ATTR,
+    LEVEL_FLOOR_DB,
+    MS_FLOOR,
+    P_REF,
+    SOURCE_STEP_DB,
+    TOTAL_STEP_DB,
+    encode_sphere,
     header_digests,
     open_table,
 )
@@ -77,10 +90,15 @@ __all__ = [
     "STATE_NAMES",
     "TABLE_SOURCES",
     "BuildSummary",
+    "CheckSpec",
+    "CheckUnit",
     "Grid",
     "Unit",
     "build_table",
+    "check_units",
+    "compute_check_unit",
     "compute_unit",
+    "compute_work",
     "load_grid",
     "nominal_ct",
     "resolve_grid_path",
@@ -146,6 +164,8 @@ class Grid:
     nominal_ct: float
     settings: PointSettings
     description: str = ""
+    source_harmonics: bool = False  # [table] source_harmonics: store the per-source harmonics too
+    check: CheckSpec | None = None  # [check]: the build's own check points
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -160,7 +180,29 @@ class Grid:
         return self.ct / self.nominal_ct
 
 
-_TOP_KEYS = {"name", "description", "axes", "atmosphere", "point"}
+@dataclass(frozen=True)
+class CheckSpec:
+    """A grid file's ``[check]`` table (docs/table-format.md, "The table's own error"): ``points`` random states
+    inside the grid (uniform in each axis between its first and last node, from ``seed``), and/or one at the
+    centre of every cell (``cell_centres``); each computed at ``directions`` random directions (uniform over the
+    sphere) and compared with the assembled table's own interpolation there."""
+
+    points: int = 0
+    seed: int = 0
+    cell_centres: bool = False
+    directions: int = 100
+
+    def to_dict(self) -> dict:
+        return {"points": self.points, "seed": self.seed, "cell_centres": self.cell_centres,
+                "directions": self.directions}  # fmt: skip
+
+
+_TOP_KEYS = {"name", "description", "axes", "atmosphere", "point", "table", "check"}
+_TABLE_KEYS = {"source_harmonics"}
+_CHECK_KEYS = {"points", "seed", "cell_centres", "directions"}
+#: Largest number of check points and of directions per check point.
+MAX_CHECK_POINTS = 100_000
+MAX_CHECK_DIRECTIONS = 10_000
 _AXES_KEYS = {"mu", "alpha_tpp_deg", "ct", "ct_over_nominal"}
 _ATM_KEYS = {"altitude_m", "isa_dt"}
 #: [point] keys: PointSettings fields given as themselves ("wake" is the [point.wake] table).
@@ -323,7 +365,37 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
         raise InputRangeError(f"{where}: axes: {mu.size} x {alpha.size} x {ct.size} = {n} points; expected at "
                               f"most {MAX_POINTS}")  # fmt: skip
     settings = _point_settings(where, data.get("point", {}))
-    return Grid(name, str(p), text, mu, alpha, ct, float(alt), float(dt), rho, c, ct0, settings, description)
+    table_tab = data.get("table", {})
+    if not isinstance(table_tab, dict):
+        raise InputRangeError(f"{where}: table must be a table [table]")
+    _unknown(f"{where}: [table]", table_tab, _TABLE_KEYS)
+    source_harmonics = _typed(f"{where}: table.source_harmonics", table_tab.get("source_harmonics", False), False)
+    check = _check_spec(where, data["check"]) if "check" in data else None
+    if check is not None and check.cell_centres:
+        n_cells = math.prod(max(n - 1, 1) for n in (mu.size, alpha.size, ct.size))
+        if n_cells + check.points > MAX_CHECK_POINTS:
+            raise InputRangeError(f"{where}: check: {n_cells} cell centres + {check.points} points; expected at "
+                                  f"most {MAX_CHECK_POINTS} check points")  # fmt: skip
+    return Grid(name, str(p), text, mu, alpha, ct, float(alt), float(dt), rho, c, ct0, settings, description,
+                bool(source_harmonics), check)  # fmt: skip
+
+
+def _check_spec(where: str, tab) -> CheckSpec:
+    if not isinstance(tab, dict):
+        raise InputRangeError(f"{where}: check must be a table [check]")
+    _unknown(f"{where}: [check]", tab, _CHECK_KEYS)
+    d = CheckSpec()
+    kw = {k: _typed(f"{where}: check.{k}", v, getattr(d, k)) for k, v in tab.items()}
+    spec = CheckSpec(**kw)
+    for key, lo, hi in (("points", 0, MAX_CHECK_POINTS), ("seed", 0, 2**63 - 1),
+                        ("directions", 1, MAX_CHECK_DIRECTIONS)):  # fmt: skip
+        v = getattr(spec, key)
+        if not lo <= v <= hi:
+            raise InputRangeError(f"{where}: check.{key}: {v}; expected an integer {lo}..{hi}")
+    if spec.points == 0 and not spec.cell_centres:
+        raise InputRangeError(f"{where}: [check]: no check points (points = 0, cell_centres = false); expected "
+                              "points > 0 or cell_centres = true, or no [check] table")  # fmt: skip
+    return spec
 
 
 # ------------------------------------------------------------------------------------------------ work units
@@ -440,6 +512,89 @@ def compute_unit(unit: Unit) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class CheckUnit:
+    """One check point of the build's own check (docs/table-format.md, "The table's own error"): a state inside
+    the grid and its random directions, computed directly with :func:`tablegen.point.table_point` (its own
+    thickness noise) and stored in the work folder as ``c<index>.npz`` like a grid unit."""
+
+    index: int
+    mu: float
+    alpha_tpp: float
+    ct: float
+    azimuth: tuple
+    elevation: tuple
+    aircraft: Aircraft
+    settings: PointSettings
+    density: float
+    speed_of_sound: float
+    single_thread: bool = False
+
+    @property
+    def name(self) -> str:
+        return f"c{self.index:06d}"
+
+
+def check_units(grid: Grid, aircraft: Aircraft) -> list[CheckUnit]:
+    """The check points of a grid's ``[check]`` (none without it), in a fixed order: the cell centres (cells
+    in C order of (i_mu, i_alpha, i_ct); an axis of one node has one cell, at its node), then ``points`` random
+    states uniform in each axis between its first and last node (``numpy.random.default_rng(seed)``). Check
+    point c has ``directions`` random directions uniform over the sphere (``default_rng([seed, c])``:
+    azimuth uniform in [0, 2 pi), sin(elevation) uniform in [-1, 1])."""
+    spec = grid.check
+    if spec is None:
+        return []
+    axes = (grid.mu, grid.alpha_tpp, grid.ct)
+    states = []
+    if spec.cell_centres:
+        mids = [0.5 * (a[:-1] + a[1:]) if a.size > 1 else a for a in axes]
+        states += [(float(m), float(al), float(c)) for m in mids[0] for al in mids[1] for c in mids[2]]
+    if spec.points:
+        rng = np.random.default_rng(spec.seed)
+        draws = [rng.uniform(a[0], a[-1], spec.points) if a.size > 1 else np.full(spec.points, a[0]) for a in axes]
+        states += [(float(x), float(y), float(z)) for x, y, z in zip(*draws, strict=True)]
+    out = []
+    for c, (mu, al, ct) in enumerate(states):
+        rng = np.random.default_rng([spec.seed, c])
+        az = rng.uniform(0.0, 2.0 * math.pi, spec.directions)
+        el = np.arcsin(rng.uniform(-1.0, 1.0, spec.directions))
+        out.append(CheckUnit(c, mu, al, ct, tuple(az.tolist()), tuple(el.tolist()), aircraft, grid.settings,
+                             grid.density, grid.speed_of_sound))  # fmt: skip
+    return out
+
+
+def compute_check_unit(unit: CheckUnit) -> dict:
+    """One check point: the total's levels (every metric) at its directions at r_ref, from
+    :func:`tablegen.point.table_point` (``catch=True``, its own thickness noise); plain arrays."""
+    if unit.single_thread:
+        _limit_threads()
+    t0, c0 = time.perf_counter(), time.process_time()
+    ac, s = unit.aircraft, unit.settings
+    az, el = np.asarray(unit.azimuth, dtype=float), np.asarray(unit.elevation, dtype=float)
+    dirs = Directions.of(az, el, s.reference_radius_r * ac.rotor.radius)
+    res = table_point(ac, unit.mu, unit.alpha_tpp, unit.ct, rho=unit.density, speed_of_sound=unit.speed_of_sound,
+                      settings=s, directions=dirs, catch=True)  # fmt: skip
+    levels = np.full((len(METRICS), az.size), np.nan)
+    lv = res.levels.get("total")
+    if lv is not None:
+        for j, m in enumerate(METRICS):
+            levels[j] = np.asarray(getattr(lv, m), dtype=float)
+    ok = res.state.status == "ok"
+    reason = "" if ok else (res.state.reason or "failed")
+    if ok and not np.all(np.isfinite(levels)):
+        ok, reason = False, "the model gave non-finite levels"
+        levels[:] = np.nan
+    return {"check_index": np.int64(unit.index), "mu": np.float64(unit.mu), "alpha_tpp": np.float64(unit.alpha_tpp),
+            "ct": np.float64(unit.ct), "azimuth": az, "elevation": el, "levels": levels,
+            "status": np.int8(1 if ok else 2), "reason": np.array(reason, dtype=str),
+            "wall_s": np.float64(time.perf_counter() - t0), "cpu_s": np.float64(time.process_time() - c0)}
+
+
+def compute_work(unit) -> dict:
+    """A grid unit (:func:`compute_unit`) or a check point (:func:`compute_check_unit`): what the executors run."""
+    return compute_check_unit(unit) if isinstance(unit, CheckUnit) else compute_unit(unit)
+
+
 def _not_a_good_point(levels, harmonics, state) -> str:
     """What makes a point's result unusable at status ok ("" if nothing): the rule the table reader checks."""
     if not np.all(np.isfinite(levels)):
@@ -472,12 +627,12 @@ def _init_worker(parent: int) -> None:
     _parent_watchdog(parent)
 
 
-def _run_inline(units: list[Unit]) -> Iterator[dict]:
+def _run_inline(units: list) -> Iterator[dict]:
     for u in units:
-        yield compute_unit(u)
+        yield compute_work(u)
 
 
-def _run_processes(units: list[Unit], workers: int) -> Iterator[dict]:
+def _run_processes(units: list, workers: int) -> Iterator[dict]:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -487,7 +642,7 @@ def _run_processes(units: list[Unit], workers: int) -> Iterator[dict]:
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(os.getpid(),))  # fmt: skip
     try:
-        pending = {ex.submit(compute_unit, replace(u, single_thread=True)) for u in units}
+        pending = {ex.submit(compute_work, replace(u, single_thread=True)) for u in units}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
@@ -511,10 +666,10 @@ def _dask_client(scheduler: str):
                               "a running Dask scheduler, e.g. tcp://HOST:8786") from None  # fmt: skip
 
 
-def _run_dask(units: list[Unit], client) -> Iterator[dict]:
+def _run_dask(units: list, client) -> Iterator[dict]:
     from dask.distributed import as_completed
 
-    futures = client.map(compute_unit, [replace(u, single_thread=True) for u in units], pure=False)
+    futures = client.map(compute_work, [replace(u, single_thread=True) for u in units], pure=False)
     try:
         for f in as_completed(futures):
             yield f.result()
@@ -638,7 +793,58 @@ def _read_unit(path: Path, unit: Unit, expect: _Expect) -> tuple[dict | None, st
     return d, ""
 
 
-def _odd_entries(parts: Path, units: list[Unit]) -> None:
+_CHECK_KEYS_NPZ = {"check_index", "mu", "alpha_tpp", "ct", "azimuth", "elevation", "levels", "status", "reason",
+                   "wall_s", "cpu_s", "manifest_sha256", "checksum"}  # fmt: skip
+
+
+def _read_check_unit(path: Path, unit: CheckUnit, expect: _Expect) -> tuple[dict | None, str]:
+    """A check-point file verified whole, as :func:`_read_unit` verifies a grid unit: its checksum, its build
+    (manifest), its index, state and directions, the shapes; ``(arrays, "")`` or ``(None, why not)``."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None, "missing"
+    except OSError as exc:
+        return None, f"cannot be read ({exc.strerror})"
+    if not stat.S_ISREG(st.st_mode):
+        return None, "is not a regular file"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            lacking = _CHECK_KEYS_NPZ - set(z.files)
+            if lacking:
+                return None, f"is incomplete (no {sorted(lacking)[0]!r} array)"
+            d = {k: z[k] for k in z.files}
+    except Exception as exc:  # damaged bytes make zipfile's and numpy's parsers raise almost anything
+        return None, f"is unreadable ({type(exc).__name__})"
+    c = d["checksum"]
+    if not (_is(c, "U", ()) and c.item() == _unit_checksum(d)):
+        return None, "does not match its checksum (damaged)"
+    m = d["manifest_sha256"]
+    if not (_is(m, "U", ()) and m.item() == expect.fingerprint):
+        return None, "belongs to another build (its manifest differs)"
+    if not _is(d["check_index"], "iu", ()) or int(d["check_index"]) != unit.index:
+        return None, f"holds check point {d['check_index'].tolist()}, not {unit.index} (renamed or moved?)"
+    n = len(unit.azimuth)
+    shapes = {"mu": ("f", ()), "alpha_tpp": ("f", ()), "ct": ("f", ()), "azimuth": ("f", (n,)),
+              "elevation": ("f", (n,)), "levels": ("f", (len(METRICS), n)), "status": ("i", ()),
+              "reason": ("U", ())}  # fmt: skip
+    for k, (kind, shape) in shapes.items():
+        if not _is(d[k], kind, shape):
+            return None, f"holds {k} of type {d[k].dtype} and shape {d[k].shape}; expected {shape}"
+    if (d["mu"].item(), d["alpha_tpp"].item(), d["ct"].item()) != (unit.mu, unit.alpha_tpp, unit.ct) or not (
+            d["azimuth"].tolist() == list(unit.azimuth) and d["elevation"].tolist() == list(unit.elevation)):
+        return None, "holds another state or other directions than the grid's [check] gives at its place"
+    if int(d["status"]) not in (1, 2):
+        return None, "holds a status other than 1 or 2"
+    return d, ""
+
+
+def _read_any(parts: Path, u, expect: _Expect) -> tuple[dict | None, str]:
+    path = parts / f"{u.name}.npz"
+    return _read_check_unit(path, u, expect) if isinstance(u, CheckUnit) else _read_unit(path, u, expect)
+
+
+def _odd_entries(parts: Path, units: list) -> None:
     """Refuse (one line) a directory or another non-file where the build writes or reads a file."""
     names = [f"{u.name}.npz" for u in units] + [MANIFEST, TMP_TABLE] + sorted(p.name for p in parts.glob(".*.tmp"))
     for n in names:
@@ -831,12 +1037,30 @@ def _h5py():
     return h5py
 
 
-def _unit_for_assembly(parts: Path, u: Unit, expect: _Expect) -> dict:
-    d, why = _read_unit(parts / f"{u.name}.npz", u, expect)
+def _unit_for_assembly(parts: Path, u, expect: _Expect) -> dict:
+    d, why = _read_any(parts, u, expect)
     if d is None:
         raise InputRangeError(f"--out: unit file {u.name}.npz in {str(parts)!r} {why}, after it was checked; "
                               "expected it to stay (rerun the same command to compute it again)")  # fmt: skip
     return d
+
+
+#: gzip level of the point datasets (with the shuffle filter; docs/table-format.md, "Point datasets").
+GZIP_LEVEL = 6
+#: The offset of every stored level [dB]: the reader's floor (a level below it is read as it).
+LEVEL_OFFSET_DB = LEVEL_FLOOR_DB
+
+
+def step_db(source: str) -> float:
+    """The quantisation step of a source's levels and harmonics [dB]: the total at full resolution
+    (:data:`tablegen.table.TOTAL_STEP_DB`), the per-source split coarser (``SOURCE_STEP_DB``)."""
+    return TOTAL_STEP_DB if source == "total" else SOURCE_STEP_DB
+
+
+def _harmonic_db(ms) -> np.ndarray:
+    """Harmonic mean squares [Pa^2] as levels 10 log10(ms / p_ref^2) [dB] (0 Pa^2: -246 dB, NaN stays NaN)."""
+    with np.errstate(invalid="ignore"):
+        return 10.0 * np.log10(np.maximum(np.asarray(ms, dtype=np.float64), MS_FLOOR) / P_REF**2)
 
 
 def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, parts: Path, units: list[Unit],
@@ -881,20 +1105,29 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
         for name, values, unit in (("mu", grid.mu, "1"), ("alpha_tpp", grid.alpha_tpp, "rad"), ("ct", grid.ct, "1"),
                                    ("azimuth", az, "rad"), ("elevation", el, "rad")):  # fmt: skip
             ax.create_dataset(name, data=np.asarray(values, dtype=np.float64)).attrs["unit"] = unit
-        kw = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+        kw = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
+        harmonic_sources = TABLE_SOURCES if grid.source_harmonics else ("total",)
+        a[HARMONIC_SOURCES_ATTR] = np.array(harmonic_sources, dtype=str_dt)
         lv = {}
         hm = {}
+
+        def point_dataset(path, shape, step, unit, quantity):
+            d = f.create_dataset(path, shape=shape, dtype=np.uint16, chunks=(1, 1, 1, *shape[3:]), **kw)
+            d.attrs["unit"] = unit
+            d.attrs["quantity"] = quantity
+            d.attrs["encoding"] = ENCODING
+            d.attrs["step_db"] = float(step)
+            d.attrs["offset_db"] = float(LEVEL_OFFSET_DB)
+            return d
+
         for src in TABLE_SOURCES:
-            g = f.create_group(f"levels/{src}")
+            step = step_db(src)
             for m in METRICS:
-                d = g.create_dataset(m, shape=(n_mu, n_al, n_ct, *sph), dtype=np.float32,
-                                     chunks=(1, 1, 1, *sph), **kw)  # fmt: skip
-                d.attrs["unit"] = METRIC_UNITS[m]
-                lv[src, m] = d
-            d = f.create_dataset(f"harmonics/{src}", shape=(n_mu, n_al, n_ct, *sph, N_HARMONICS), dtype=np.float32,
-                                 chunks=(1, 1, 1, *sph, N_HARMONICS), **kw)  # fmt: skip
-            d.attrs["unit"] = "Pa^2"
-            hm[src] = d
+                lv[src, m] = point_dataset(f"levels/{src}/{m}", (n_mu, n_al, n_ct, *sph), step, METRIC_UNITS[m],
+                                           f"{m} at r_ref")  # fmt: skip
+            if src in harmonic_sources:
+                hm[src] = point_dataset(f"harmonics/{src}", (n_mu, n_al, n_ct, *sph, N_HARMONICS), step, "dB",
+                                        "10 log10(mean square / (20 uPa)^2) of BPF harmonics 1..40 at r_ref")
         state = {nm: np.full(grid.shape, np.nan) for nm in STATE_NAMES}
         status = np.zeros(grid.shape, dtype=np.int8)
         reason = np.empty(grid.shape, dtype=object)
@@ -903,13 +1136,19 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
             d = first if u is units[0] else _unit_for_assembly(parts, u, expect)
             i, j = u.i_mu, u.i_alpha
             for si, src in enumerate(TABLE_SOURCES):
+                step = step_db(src)
                 for mi, m in enumerate(METRICS):
-                    lv[src, m][i, j] = d["levels"][si, mi]
+                    codes = np.stack([encode_sphere(d["levels"][si, mi, k], step, LEVEL_OFFSET_DB)
+                                      for k in range(n_ct)])  # fmt: skip
+                    lv[src, m][i, j] = codes
                     for k in range(n_ct):
-                        crc[src, m][i, j, k] = _point_crc(d["levels"][si, mi, k])
-                hm[src][i, j] = d["harmonics"][si]
-                for k in range(n_ct):
-                    crc[src][i, j, k] = _point_crc(d["harmonics"][si, k])
+                        crc[src, m][i, j, k] = _point_crc(codes[k])
+                if src in hm:
+                    codes = np.stack([encode_sphere(_harmonic_db(d["harmonics"][si, k]), step, LEVEL_OFFSET_DB)
+                                      for k in range(n_ct)])  # fmt: skip
+                    hm[src][i, j] = codes
+                    for k in range(n_ct):
+                        crc[src][i, j, k] = _point_crc(codes[k])
             for k, nm in enumerate(STATE_NAMES):
                 state[nm][i, j] = d["state"][k]
             status[i, j] = d["status"]
@@ -927,13 +1166,83 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
         for key, values in crc.items():
             path = f"{CHECKSUM_GROUP}/levels/{key[0]}/{key[1]}" if isinstance(key, tuple) else \
                 f"{CHECKSUM_GROUP}/harmonics/{key}"  # fmt: skip
-            f.create_dataset(path, data=values).attrs["meaning"] = "CRC-32 of each point's float32 sphere"
+            f.create_dataset(path, data=values).attrs["meaning"] = "CRC-32 of each point's stored uint16 codes"
         a["complete"] = True
         a[CHECKSUMS_ATTR] = json.dumps({"algorithm": CHECKSUM_ALGORITHM, "digests": header_digests(f)})
         f.flush()
     with open(tmp, "rb+") as fh:
         os.fsync(fh.fileno())
     return counts
+
+
+def _write_check(tmp: Path, grid: Grid, cunits: list[CheckUnit], parts: Path, expect: _Expect) -> None:
+    """The build's own check: each check point's direct levels against the assembled table's interpolation at
+    its directions (BVISPL and OASPL of the total, over its loud directions), written into ``tmp`` as
+    ``/check`` with ``check_json``; then the header's checksums again (docs/table-format.md, "The table's own
+    error")."""
+    h5py = _h5py()
+    n, m = len(cunits), grid.check.directions
+    cshape = tuple(max(x - 1, 1) for x in grid.shape)
+    az, el = np.zeros((n, m)), np.zeros((n, m))
+    direct = {k: np.full((n, m), np.nan, dtype=np.float32) for k in CHECK_METRICS}
+    error = {k: np.full((n, m), np.nan, dtype=np.float32) for k in CHECK_METRICS}
+    status = np.zeros(n, dtype=np.int8)
+    compared = np.zeros(n, dtype=bool)
+    reasons = []
+    cell = np.zeros((n, 3), dtype=np.int32)
+    with open_table(tmp) as t:
+        for c, cu in enumerate(cunits):
+            d = _unit_for_assembly(parts, cu, expect)
+            az[c], el[c] = d["azimuth"], d["elevation"]
+            status[c] = int(d["status"])
+            reasons.append(str(d["reason"]))
+            cell[c] = t.cell(cu.mu, cu.alpha_tpp, cu.ct)
+            if status[c] != 1:
+                continue
+            dirs = t.directions(az[c], el[c])
+            for k in CHECK_METRICS:
+                lv = np.maximum(d["levels"][METRICS.index(k)], LEVEL_FLOOR_DB)  # as the reader floors its own
+                direct[k][c] = lv
+                look = t.level(cu.mu, cu.alpha_tpp, cu.ct, dirs, metric=k)
+                if look.failed_point:
+                    continue
+                compared[c] = True
+                error[k][c] = np.where(lv >= CHECK_LOUD_DB[k], np.abs(look.values - lv), np.nan)
+    count = np.zeros(cshape, dtype=np.int32)
+    worst = {k: np.full(cshape, np.nan) for k in CHECK_METRICS}
+    for c in np.nonzero(compared)[0]:
+        ijk = tuple(int(x) for x in cell[c])
+        count[ijk] += 1
+        for k in CHECK_METRICS:
+            e = error[k][c]
+            if np.any(np.isfinite(e)):
+                worst[k][ijk] = np.fmax(worst[k][ijk], float(np.nanmax(e)))
+    str_dt = h5py.string_dtype("utf-8")
+    with h5py.File(tmp, "r+") as f:
+        g = f.create_group(f"{CHECK_GROUP}/cells")
+        for k in CHECK_METRICS:
+            ds = g.create_dataset(k, data=worst[k])
+            ds.attrs["unit"] = "dB"
+            ds.attrs["meaning"] = (f"largest |table - direct| of {k} over the loud directions (direct >= "
+                                   f"{CHECK_LOUD_DB[k]:g} dB) of the check points in the cell; NaN: none")
+        g.create_dataset("count", data=count).attrs["meaning"] = "check points compared in the cell"
+        p = f.create_group(f"{CHECK_GROUP}/points")
+        for name, values, unit in (("mu", [u.mu for u in cunits], "1"), ("alpha_tpp", [u.alpha_tpp for u in cunits],
+                                   "rad"), ("ct", [u.ct for u in cunits], "1"), ("azimuth", az, "rad"),
+                                   ("elevation", el, "rad")):  # fmt: skip
+            p.create_dataset(name, data=np.asarray(values, dtype=np.float64)).attrs["unit"] = unit
+        p.create_dataset("status", data=status).attrs["meaning"] = "1 = ok, 2 = failed (the model at that state)"
+        p.create_dataset("reason", data=np.array(reasons, dtype=object), dtype=str_dt)
+        p.create_dataset("cell", data=cell).attrs["meaning"] = "(i_mu, i_alpha, i_ct) of the grid cell"
+        for k in CHECK_METRICS:
+            p.create_dataset(f"direct/{k}", data=direct[k]).attrs["unit"] = "dB"
+            p.create_dataset(f"error/{k}", data=error[k]).attrs["unit"] = "dB"
+        f.attrs[CHECK_ATTR] = json.dumps({**grid.check.to_dict(), "metrics": list(CHECK_METRICS),
+                                          "loud_db": CHECK_LOUD_DB, "limits_db": CHECK_LIMITS_DB})  # fmt: skip
+        f.attrs[CHECKSUMS_ATTR] = json.dumps({"algorithm": CHECKSUM_ALGORITHM, "digests": header_digests(f)})
+        f.flush()
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
 
 
 # ------------------------------------------------------------------------------------------------ the build
@@ -960,6 +1269,8 @@ class BuildSummary:
     unit_wall_s: float = 0.0  # sum of the computed units' wall times (worker-seconds)
     file_bytes: int = 0
     failures: list = field(default_factory=list)
+    check_points: int = 0  # [check] points (their units are counted in units_*)
+    check: dict | None = None  # what they measured (Table.check_report), None without [check]
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
@@ -1076,6 +1387,14 @@ def _check_existing(out: Path, parts: Path, force: bool) -> None:
                               "create it")  # fmt: skip
 
 
+def _key(u) -> tuple:
+    return ("c", u.index) if isinstance(u, CheckUnit) else ("u", u.i_mu, u.i_alpha)
+
+
+def _result_key(res: dict) -> tuple:
+    return ("c", int(res["check_index"])) if "check_index" in res else ("u", int(res["i_mu"]), int(res["i_alpha"]))
+
+
 def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, scheduler, force, progress, log,
            t_start) -> BuildSummary:  # fmt: skip
     units = [
@@ -1083,20 +1402,22 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
              grid.settings, grid.density, grid.speed_of_sound)
         for i in range(grid.mu.size) for j in range(grid.alpha_tpp.size)
     ]  # fmt: skip
+    cunits = check_units(grid, aircraft)
+    every = units + cunits
     n_ct = grid.ct.size
     expect = _expect(want, grid)
     with _lock(parts):  # before anything in the work folder is read, written or removed (--force too)
         if force:
             _clear_parts(parts)
-        _odd_entries(parts, units)
+        _odd_entries(parts, every)
         _prepare_manifest(parts, want)
         for stale in parts.glob(".*.tmp"):
             stale.unlink(missing_ok=True)
         todo = []
         damaged = []
         cpu = busy = 0.0
-        for u in units:
-            d, why = _read_unit(parts / f"{u.name}.npz", u, expect)
+        for u in every:
+            d, why = _read_any(parts, u, expect)
             if d is None:
                 todo.append(u)
                 if why != "missing":
@@ -1106,17 +1427,20 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
             log(f"tablegen build: unit file {u.name}.npz in {parts} {why}: computing it again")
         if len(damaged) > N_DAMAGED_LOGGED:
             log(f"tablegen build: ... and {len(damaged) - N_DAMAGED_LOGGED} more unit files to compute again")
-        reused = len(units) - len(todo)
+        reused = len(every) - len(todo)
+        todo_check = sum(isinstance(u, CheckUnit) for u in todo)
         if scheduler:
             executor = f"dask scheduler {scheduler}"
         elif n_workers > 1 and len(todo) > 1:
             executor = f"{min(n_workers, len(todo))} local processes"
         else:
             executor = "this process"
+        checking = f" and {len(cunits)} check points" if cunits else ""
         log(f"tablegen build: {grid.name}: {grid.shape[0]} x {grid.shape[1]} x {grid.shape[2]} points "
-            f"(mu, alpha_TPP, C_T) in {len(units)} units; {reused} done in {parts}, {len(todo)} to compute on "
-            f"{executor}")  # fmt: skip
-        bar = _Progress(grid.n_points, reused * n_ct, progress)
+            f"(mu, alpha_TPP, C_T) in {len(units)} units{checking}; {reused} done in {parts}, {len(todo)} to "
+            f"compute on {executor}")  # fmt: skip
+        done_points = (len(units) - (len(todo) - todo_check)) * n_ct + (len(cunits) - todo_check)
+        bar = _Progress(grid.n_points + len(cunits), done_points, progress)
         try:
             if not todo:
                 results: Iterable[dict] = ()
@@ -1126,18 +1450,21 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
                 results = _run_processes(todo, min(n_workers, len(todo)))
             else:
                 results = _run_inline(todo)
-            names = {(u.i_mu, u.i_alpha): u.name for u in todo}
+            names = {_key(u): u.name for u in todo}
             for res in results:
-                _save_unit(parts, names[int(res["i_mu"]), int(res["i_alpha"])], res, expect.fingerprint)
+                key = _result_key(res)
+                _save_unit(parts, names[key], res, expect.fingerprint)
                 cpu += float(res["cpu_s"])
                 busy += float(res["wall_s"])
-                bar.update(n_ct)
+                bar.update(1 if key[0] == "c" else n_ct)
         finally:
             bar.close()
         tmp = parts / TMP_TABLE
         tmp.unlink(missing_ok=True)
         t_asm = time.perf_counter()
         counts = _assemble(tmp, grid, aircraft, aircraft_text, parts, units, expect)
+        if cunits:
+            _write_check(tmp, grid, cunits, parts, expect)
         t_asm = time.perf_counter() - t_asm
         open_table(tmp, cache_bytes=0).close()  # the header verifies (TableError otherwise) before it is published
         os.replace(tmp, out)
@@ -1157,8 +1484,12 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
                 summary.failures.append({"mu": float(grid.mu[idx[0]]),
                                          "alpha_tpp_deg": round(math.degrees(grid.alpha_tpp[idx[1]]), 6),
                                          "ct": float(grid.ct[idx[2]]), "reason": reason})  # fmt: skip
+    if cunits:
+        with open_table(out, cache_bytes=0) as t:
+            summary.check = t.check_report()
+        summary.check_points = len(cunits)
     summary.points_ok, summary.points_failed = counts["ok"], counts["failed"]
-    summary.units_total, summary.units_computed, summary.units_reused = len(units), len(todo), reused
+    summary.units_total, summary.units_computed, summary.units_reused = len(every), len(todo), reused
     summary.units_damaged = len(damaged)
     summary.executor = executor
     summary.wall_s = time.perf_counter() - t_start

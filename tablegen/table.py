@@ -1,16 +1,26 @@
-"""Reader of a Q-SAM noise table (HDF5, format version 2, and 1 without checksums; layout in
-docs/table-format.md, reader in docs/table-format.md, "Reading a table").
+"""Reader of a Q-SAM noise table (HDF5, format version 3; layout in docs/table-format.md, reader in
+docs/table-format.md, "Reading a table"). Older tables (versions 1 and 2, float32) are refused with the
+``tablegen build`` command that rebuilds them.
 
 The online service imports this module: it uses numpy and h5py only (and ``tablegen.errors``), opens and
-validates a table once, keeps the small arrays (axes, rotor state, status) in memory and reads the large ones
-(a grid point's sphere of one source and metric, or its 40 harmonics) lazily through a bounded LRU cache.
+validates a table once, keeps the small arrays (axes, rotor state, status, the build's measured error per
+cell) in memory and reads the large ones (a grid point's sphere of one source and metric, or its 40 harmonics)
+lazily through a bounded LRU cache.
 
-Integrity (docs/table-format.md, "Integrity"): a version-2 table carries a CRC-32 of every attribute and every
-small dataset (``checksums_json``, verified at open) and of every grid point's sphere (``/checksums/...``,
-verified when the point is first read into the cache, or by :meth:`Table.verify` for the whole file). The
-values of an ok point are checked when it is read (finite levels, finite mean squares >= 0). A version-1
-table has no checksums: it is opened with a :class:`TableWarning` (its values are still checked), or refused
-with ``require_checksums=True``.
+Storage (docs/table-format.md, "Point datasets"): every level and harmonic level is stored in dB as a uint16
+code (the total in 0.08 dB steps, the per-source split in 0.5 dB steps; the step and offset are attributes of
+each dataset), differenced along azimuth and zigzag-mapped (:func:`encode_sphere`, :func:`decode_sphere`), so
+that gzip and shuffle keep about 7 bits of the 32 a float32 took. The harmonics of the per-source split are
+stored only when the grid file asks for them.
+
+Integrity (docs/table-format.md, "Integrity"): a table carries a CRC-32 of every attribute and every small
+dataset (``checksums_json``, verified at open) and of every grid point's stored sphere (``/checksums/...``,
+verified when the point is first read into the cache, or by :meth:`Table.verify` for the whole file). An ok
+point must hold no NaN code (checked when it is read).
+
+The table's own error (docs/table-format.md, "The table's own error"): a table built with check points
+stores, per grid cell, the largest interpolation error they measured (BVISPL and OASPL over loud
+directions); every look-up returns that of its cell as ``Lookup.interp_error_db``.
 
 Interpolation (re-derived, not from the seed; the choices are argued in docs/table-format.md, "Reading a table"):
 
@@ -45,12 +55,13 @@ import math
 import os
 import threading
 import time
-import warnings
 import zlib
 from bisect import bisect_right
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -58,6 +69,9 @@ from tablegen.errors import InputRangeError, TableError
 from tablegen.files import input_problem
 
 __all__ = [
+    "CHECK_LIMITS_DB",
+    "CHECK_LOUD_DB",
+    "CHECK_METRICS",
     "FORMAT",
     "FORMAT_VERSION",
     "METRIC_ALIASES",
@@ -66,6 +80,8 @@ __all__ = [
     "SphereIndex",
     "Table",
     "TableWarning",
+    "decode_sphere",
+    "encode_sphere",
     "header_digests",
     "open_table",
     "point_checksum",
@@ -73,20 +89,36 @@ __all__ = [
 
 #: The ``format`` root attribute of a Q-SAM table.
 FORMAT = "qsam-table"
-#: The format version tablegen build writes and this reader verifies (2: with checksums).
-FORMAT_VERSION = 2
-#: Format versions this reader opens: 2, and 1 (no checksums: with a TableWarning, or refused when
-#: ``require_checksums``).
-READ_VERSIONS = (1, 2)
-#: Root attribute (version 2): JSON ``{"algorithm": "crc32", "digests": {item: 8 hex digits}}`` over every
-#: attribute but itself and every dataset but the points' (see :func:`header_digests`).
+#: The format version tablegen build writes and this reader opens (3: levels and harmonics quantised in dB,
+#: with checksums).
+FORMAT_VERSION = 3
+#: Format versions this reader opens. Versions 1 and 2 (float32 levels and mean squares, about 1.5 MB a
+#: point) are refused with the command that rebuilds them.
+READ_VERSIONS = (3,)
+OLD_VERSIONS = (1, 2)
+#: Root attribute: JSON ``{"algorithm": "crc32", "digests": {item: 8 hex digits}}`` over every attribute but
+#: itself and every dataset but the points' (see :func:`header_digests`).
 CHECKSUMS_ATTR = "checksums_json"
-#: Group (version 2) of the per-point CRC-32 datasets: ``/checksums/levels/<source>/<metric>`` and
+#: Group of the per-point CRC-32 datasets: ``/checksums/levels/<source>/<metric>`` and
 #: ``/checksums/harmonics/<source>``, uint32 (n_mu, n_alpha, n_ct) (see :func:`point_checksum`).
 CHECKSUM_GROUP = "checksums"
 CHECKSUM_ALGORITHM = "crc32"
 #: Top-level groups whose datasets are checked point by point, not as a whole at open.
 POINT_GROUPS = ("levels", "harmonics")
+#: The ``encoding`` attribute of every point dataset (docs/table-format.md, "Point datasets"): uint16 codes
+#: q of the level in dB, value = offset_db + q * step_db (q = 65535: NaN, a failed point), stored along each
+#: point's azimuth axis as differences from the previous azimuth (modulo 2^16), zigzag-mapped to uint16.
+ENCODING = "qsam-db-u16-azimuth-delta-zigzag"
+#: The code of NaN (a failed point); valid codes are 0..CODE_MAX.
+CODE_NAN = 65535
+CODE_MAX = 65534
+#: Quantisation steps the build writes [dB]: the total at 0.08 dB (rounding error <= 0.04 dB), the per-source
+#: split at 0.5 dB (<= 0.25 dB); the offset is the reader's floor, 0 dB (docs/table-format.md).
+TOTAL_STEP_DB = 0.08
+SOURCE_STEP_DB = 0.5
+#: Root attribute (version 3): the sources whose harmonics are stored (``total``, and the per-source split
+#: when the grid asks for it, ``[table] source_harmonics = true``).
+HARMONIC_SOURCES_ATTR = "harmonic_sources"
 #: Rotor-state datasets under ``/state`` (besides ``status`` and ``reason``).
 STATE_NAMES = ("lambda_tpp", "lambda_i", "theta0", "A1", "B1", "a0", "airspeed", "thrust", "miss_distance")
 #: Short metric names accepted besides the file's (``tablegen plot --metric``).
@@ -97,6 +129,20 @@ DEFAULT_CACHE_BYTES = 64 * 2**20
 #: Up to this many directions are indexed on Python floats (:meth:`Table.directions`).
 SMALL_DIRECTIONS = 16
 DIRECTIONS_NOT_FINITE = "directions: azimuth and elevation must be finite numbers [rad]"
+#: The build's own interpolation check (docs/table-format.md, "The table's own error"): the metrics it
+#: measures (of the total), the loud directions it counts (the direct level at r_ref at least this) and the
+#: limits ``tablegen info`` lists the cells above [dB].
+CHECK_METRICS = ("bvispl_db", "oaspl_db")
+CHECK_LOUD_DB = {"bvispl_db": 80.0, "oaspl_db": 85.0}
+CHECK_LIMITS_DB = {"bvispl_db": 1.5, "oaspl_db": 1.0}
+#: Root attribute of a table built with check points (JSON: the [check] settings, loud levels and limits) and
+#: its group (``/check/cells/...``, ``/check/points/...``).
+CHECK_ATTR = "check_json"
+CHECK_GROUP = "check"
+#: Shipped grid names (``tablegen build --grid NAME``), for the rebuild command of an old table.
+SHIPPED_GRIDS = ("quick", "default")
+#: ``Lookup.interp_error_db`` where nothing was measured.
+_NO_CHECK = MappingProxyType(dict.fromkeys(CHECK_METRICS, math.nan))
 
 
 def _elevation_error(bad):
@@ -109,25 +155,67 @@ MS_FLOOR = 1e-30
 AXES = ("mu", "alpha_tpp", "ct", "azimuth", "elevation")
 _AXIS_UNITS = {"mu": "1", "alpha_tpp": "rad", "ct": "1", "azimuth": "rad", "elevation": "rad"}
 STATUS_OK, STATUS_FAILED = 1, 2
-#: Root attributes every table carries (version 2 adds checksums_json) (docs/table-format.md).
+#: Root attributes every table carries (docs/table-format.md).
 REQUIRED_ATTRS = (
     "format", "format_version", "complete", "created_utc", "code_version", "aircraft_name", "aircraft_toml",
     "aircraft_sha256", "grid_name", "grid_toml", "point_settings_json", "reference_radius_m", "density_kg_m3",
     "speed_of_sound_m_s", "n_blades", "bpf_hz", "rotor_radius_m", "tip_speed_m_s", "nominal_ct", "sources",
-    "metrics", "n_harmonics", "bands_json",
+    "metrics", "n_harmonics", "bands_json", HARMONIC_SOURCES_ATTR, CHECKSUMS_ATTR,
 )  # fmt: skip
 _ANGLE_TOL = 1e-9
 REBUILD = "rebuild it with tablegen build"
 
 
 class TableWarning(UserWarning):
-    """A table that can be used but not verified (format version 1: no checksums)."""
+    """A table that can be used but not fully trusted (kept for the callers that filter it; format version 3
+    tables raise none)."""
 
 
-def point_checksum(values) -> int:
-    """CRC-32 of one grid point's sphere (levels (n_az, n_el) or harmonics (n_az, n_el, 40)) as float32
-    little-endian bytes in C order: the value stored in ``/checksums/...`` (docs/table-format.md)."""
-    return zlib.crc32(np.ascontiguousarray(values, dtype="<f4"))
+def point_checksum(codes) -> int:
+    """CRC-32 of one grid point's stored sphere (the uint16 codes of levels (n_az, n_el) or harmonics
+    (n_az, n_el, 40), as written: little-endian, C order): the value stored in ``/checksums/...``
+    (docs/table-format.md, "Integrity")."""
+    return zlib.crc32(np.ascontiguousarray(codes, dtype="<u2"))
+
+
+def encode_sphere(db, step_db: float, offset_db: float = 0.0) -> np.ndarray:
+    """One point's sphere of levels [dB] ((n_az, n_el) or (n_az, n_el, 40); all NaN for a failed point) as the
+    uint16 codes a version-3 table stores (docs/table-format.md, "Point datasets").
+
+    q = round((level - offset) / step), clamped below at 0 (a level under the offset, -inf included, is read
+    as the offset: the reader's floor), 65535 for NaN; then along the azimuth axis (axis 0) the difference from
+    the previous azimuth modulo 2^16 (the first azimuth as is), zigzag-mapped (0, -1, 1, -2, ... -> 0, 1, 2,
+    3, ...) so that small changes of either sign are small codes (gzip and shuffle then store them in about
+    7 bits instead of 16). Raises ValueError for a level above offset + 65534 step or +inf.
+    """
+    a = np.asarray(db, dtype=np.float64)
+    nan = np.isnan(a)
+    with np.errstate(invalid="ignore"):
+        q = np.rint((a - offset_db) / step_db)
+    if np.any(q[~nan] > CODE_MAX):
+        raise ValueError(f"level {float(np.nanmax(a)):.6g} dB above the code range ({offset_db:g} + "
+                         f"{CODE_MAX} x {step_db:g} dB)")  # fmt: skip
+    q = np.where(nan, CODE_NAN, np.maximum(np.nan_to_num(q, nan=0.0, neginf=0.0), 0.0)).astype(np.uint16)
+    d = q.copy()
+    d[1:] -= q[:-1]  # modulo 2^16 (uint16 arithmetic wraps)
+    s = d.view(np.int16).astype(np.int32)
+    return ((s << 1) ^ (s >> 15)).astype(np.uint16)
+
+
+def _decode_codes(z: np.ndarray) -> np.ndarray:
+    """The codes q (uint16) of a stored sphere: the inverse of the zigzag map and the azimuth differences."""
+    z = np.asarray(z, dtype=np.uint16)
+    d = (z >> np.uint16(1)) ^ (np.uint16(0) - (z & np.uint16(1)))
+    return np.cumsum(d, axis=0, dtype=np.uint16)
+
+
+def decode_sphere(codes, step_db: float, offset_db: float = 0.0) -> np.ndarray:
+    """The levels [dB] (float32, NaN for code 65535) of one point's stored sphere: the inverse of
+    :func:`encode_sphere` (to within step / 2 of the levels given to it, and exactly its codes)."""
+    q = _decode_codes(codes)
+    a = q.astype(np.float32) * np.float32(step_db) + np.float32(offset_db)
+    a[q == CODE_NAN] = np.nan
+    return a
 
 
 def _attr_bytes(v) -> bytes:
@@ -180,6 +268,22 @@ def _item(key: str) -> str:
     if not attr:
         return f"dataset {path}"
     return f"root attribute {attr}" if path == "/" else f"attribute {attr!r} of {path}"
+
+
+def _rebuild_command(attrs, name: str) -> str:
+    """The ``tablegen build`` command that rebuilds a table from what it says it was built from."""
+    grid = _text(attrs["grid_name"]) if "grid_name" in attrs else ""
+    aircraft = _text(attrs["aircraft_name"]) if "aircraft_name" in attrs else ""
+    cmd = f"tablegen build --aircraft AIRCRAFT.toml --grid {grid if grid in SHIPPED_GRIDS else 'GRID.toml'} " \
+          f"--out {name} --force"  # fmt: skip
+    built = ", ".join(x for x in (f"grid {grid!r}" if grid else "", f"aircraft {aircraft!r}" if aircraft else "") if x)
+    return f"{cmd}" + (f" (it was built for {built}; AIRCRAFT.toml is that aircraft's file)" if built else "")
+
+
+def _nan_none(v):
+    """A float for JSON: None for NaN."""
+    v = float(v)
+    return None if math.isnan(v) else v
 
 
 #: Floor of the stored levels and harmonic levels when read [dB re 20 uPa] (see Table._slab).
@@ -251,6 +355,12 @@ class Lookup:
         A grid point used (weight > 0) has status "failed": ``values`` are NaN.
     failed_corners : tuple
         Indices (i_mu, i_alpha, i_ct) of those failed points.
+    interp_error_db : Mapping
+        The table's own error in the grid cell of the (clamped) state: per metric of :data:`CHECK_METRICS`
+        (``"bvispl_db"``, ``"oaspl_db"``), the largest interpolation error [dB] the build's check points
+        measured in that cell over loud directions (docs/table-format.md, "The table's own error"); NaN where
+        the cell had no check point (or none with a loud direction), and everywhere in a table built without
+        ``[check]``. Read-only.
     """
 
     values: object
@@ -262,6 +372,7 @@ class Lookup:
     outside_envelope: bool
     failed_point: bool
     failed_corners: tuple = ()
+    interp_error_db: Mapping = field(default_factory=lambda: _NO_CHECK)
 
     @property
     def outside(self) -> dict:
@@ -278,6 +389,7 @@ class _Where:
     requested: tuple
     side: tuple
     failed: tuple = field(default=())
+    cell: int = 0  # flat index of the grid cell (i_mu, i_alpha, i_ct) of the clamped state
 
 
 class _LRU:
@@ -335,12 +447,18 @@ class Table:
     state_arrays : dict name -> (n_mu, n_alpha, n_ct) float64 (lambda_tpp, ..., miss_distance)
     attrs : dict of every root attribute as plain Python values
     reference_radius : float, the sphere radius r_ref [m]
-    format_version : int (2, or 1 for a table without checksums)
-    checksums : bool, the table carries checksums (version 2): the header was verified at open and each point
-        is verified when first read (``require_checksums=True`` refuses a version-1 table)
+    format_version : int (3)
+    checksums : bool, always True (the header was verified at open and each point is verified when first read)
+    harmonic_sources : tuple of str, the sources whose harmonics are stored (``("total",)`` unless the grid
+        asked for the per-source split)
+    check : dict or None, the build's check settings (``check_json``) when it had check points
+    check_cells : dict metric -> (n_mu - 1, n_alpha - 1, n_ct - 1) float64 largest interpolation error per
+        cell [dB] (NaN: nothing measured), and ``"count"`` -> int32 check points per cell (an axis of one node
+        has one cell); empty without check points
     """
 
     def __init__(self, path, cache_bytes: int = DEFAULT_CACHE_BYTES, *, require_checksums: bool = False):
+        # require_checksums: kept for its callers; every table this reader opens carries checksums
         try:
             import h5py
         except ImportError:
@@ -363,7 +481,7 @@ class Table:
             raise TableError(f"table {name!r}: {kind} ({msg}); expected a Q-SAM table written by tablegen "
                              "build") from None
         try:
-            self._read_header(name, require_checksums)
+            self._read_header(name)
         except TableError:
             self._f.close()
             raise
@@ -373,14 +491,9 @@ class Table:
                              f"{FORMAT} version {FORMAT_VERSION} file") from None
         self._cache = _LRU(cache_bytes)
         self._where_memo: tuple | None = None
-        if not self.checksums:
-            warnings.warn(TableWarning(
-                f"table {name!r}: format_version 1 carries no checksums, so damage to its data cannot be detected "
-                f"(the values of each point are still checked when read); {REBUILD} for a verified table"),
-                stacklevel=3)  # fmt: skip
 
     # ---------------------------------------------------------------------------------------------- opening
-    def _read_header(self, name: str, require_checksums: bool) -> None:
+    def _read_header(self, name: str) -> None:
         f = self._f
         a = f.attrs
         fmt = _text(a["format"]) if "format" in a else None
@@ -388,21 +501,22 @@ class Table:
             found = "no 'format' attribute" if fmt is None else f"format {fmt!r}"
             raise TableError(f"table {name!r}: not a Q-SAM table ({found}); expected format {FORMAT!r}")
         ver = _plain(a["format_version"]) if "format_version" in a else None
+        if isinstance(ver, int) and not isinstance(ver, bool) and ver in OLD_VERSIONS:
+            raise TableError(f"table {name!r}: format_version {ver} is an older layout (float32, about 1.5 MB a "
+                             f"point) that this reader no longer opens; expected format_version {FORMAT_VERSION}: "
+                             f"rebuild it: {_rebuild_command(a, name)}")
         if not (isinstance(ver, int) and not isinstance(ver, bool) and ver in READ_VERSIONS):
             raise TableError(f"table {name!r}: format_version {ver!r} is not supported; this reader supports "
-                             f"format_version {FORMAT_VERSION} (and 1, without checksums)")
+                             f"format_version {FORMAT_VERSION}")
         self.format_version = ver
-        #: whether the table carries checksums (format version 2): verified at open and at each point's first read
-        self.checksums = ver >= 2
-        if not self.checksums and require_checksums:
-            raise TableError(f"table {name!r}: format_version 1 carries no checksums, so its data cannot be "
-                             f"verified; expected format_version {FORMAT_VERSION}: {REBUILD}")
+        #: every table this reader opens carries checksums: verified at open and at each point's first read
+        self.checksums = True
         complete = _plain(a["complete"]) if "complete" in a else None
         if complete is not True and not (isinstance(complete, int) and complete == 1):
             found = "no 'complete' attribute" if complete is None else f"complete = {complete!r}"
             raise TableError(f"table {name!r}: incomplete ({found}); the build did not finish, expected "
                              "complete = True")
-        missing = [k for k in (*REQUIRED_ATTRS, *((CHECKSUMS_ATTR,) if self.checksums else ())) if k not in a]
+        missing = [k for k in REQUIRED_ATTRS if k not in a]
         if missing:
             raise TableError(f"table {name!r}: root attribute(s) {', '.join(missing)} missing; expected every "
                              f"attribute of format version {ver}")
@@ -436,15 +550,22 @@ class Table:
         # names
         self.sources = _names(self.attrs["sources"])
         self.metrics = _names(self.attrs["metrics"])
+        self.harmonic_sources = _names(self.attrs[HARMONIC_SOURCES_ATTR])
+        stray = [x for x in self.harmonic_sources if x not in self.sources]
+        if stray:
+            raise TableError(f"table {name!r}: root attribute {HARMONIC_SOURCES_ATTR} names {stray[0]!r}, not a "
+                             f"source of the table; expected some of {', '.join(self.sources)}")
         self.n_harmonics = int(self.attrs["n_harmonics"])
         self.reference_radius = float(self.attrs["reference_radius_m"])
         if not (math.isfinite(self.reference_radius) and self.reference_radius > 0):
             raise TableError(f"table {name!r}: reference_radius_m = {self.reference_radius!r}; expected > 0 m")
         self._ds = {}
+        self._codec = {}
         for s in self.sources:
             for m in self.metrics:
-                self._ds[("levels", s, m)] = self._dataset(name, f"levels/{s}/{m}", self.shape)
-            self._ds[("harmonics", s, None)] = self._dataset(name, f"harmonics/{s}", (*self.shape, self.n_harmonics))
+                self._point_dataset(name, ("levels", s, m), f"levels/{s}/{m}", self.shape)
+        for s in self.harmonic_sources:
+            self._point_dataset(name, ("harmonics", s, None), f"harmonics/{s}", (*self.shape, self.n_harmonics))
         # rotor state, status, reasons (small: read now)
         self.state_arrays = {k: np.asarray(self._dataset(name, f"state/{k}", n3)[()], dtype=np.float64)
                              for k in STATE_NAMES}  # fmt: skip
@@ -458,18 +579,16 @@ class Table:
         self._status_flat = self.status.ravel().tolist()
         rds = self._dataset(name, "state/reason", n3)
         self.reasons = np.asarray(rds.asstr()[()] if rds.dtype.kind == "O" else rds[()].astype(str), dtype=object)
-        self._point_crc = None
-        if self.checksums:
-            self._point_crc = {}
-            for key in self._ds:
-                kind, s, m = key
-                path = f"{CHECKSUM_GROUP}/{kind}/{s}" + (f"/{m}" if m else "")
-                ds = self._dataset(name, path, n3)
-                if ds.dtype != np.uint32:
-                    raise TableError(f"table {name!r}: dataset /{path} has type {ds.dtype}; expected uint32 "
-                                     "CRC-32 values")
-                self._point_crc[key] = np.asarray(ds[()], dtype=np.uint32).ravel().tolist()
-            self._verify_header(name)
+        self._point_crc = {}
+        for key in self._ds:
+            kind, s, m = key
+            path = f"{CHECKSUM_GROUP}/{kind}/{s}" + (f"/{m}" if m else "")
+            ds = self._dataset(name, path, n3)
+            if ds.dtype != np.uint32:
+                raise TableError(f"table {name!r}: dataset /{path} has type {ds.dtype}; expected uint32 "
+                                 "CRC-32 values")
+            self._point_crc[key] = np.asarray(ds[()], dtype=np.uint32).ravel().tolist()
+        self._verify_header(name)
         ok = self.status == STATUS_OK
         for k, v in self.state_arrays.items():
             # miss_distance is NaN at an ok point where no vortex crosses the blade
@@ -478,6 +597,7 @@ class Table:
                 idx = tuple(int(i) for i in np.argwhere(bad)[0])
                 raise TableError(f"table {name!r}: /state/{k} is {float(v[idx])!r} at point {idx}, an ok point "
                                  "(status 1); expected a finite value")
+        self._read_check(name)
         # precomputed for the per-call path
         self._axes3 = [self.mu.tolist(), self.alpha_tpp.tolist(), self.ct.tolist()]
         self._strides = (n3[1] * n3[2], n3[2], 1)
@@ -486,8 +606,66 @@ class Table:
         self._n_az, self._n_el = n_az, n_el
         self._az_list, self._el_list = self._az_ext.tolist(), np.asarray(self.elevation, float).tolist()
 
+    def _point_dataset(self, name, key, path, shape) -> None:
+        """A levels or harmonics dataset: its shape, uint16 codes, and its encoding attributes (checked)."""
+        ds = self._dataset(name, path, shape)
+        if ds.dtype != np.uint16:
+            raise TableError(f"table {name!r}: dataset /{path} has type {ds.dtype}; expected uint16 codes "
+                             f"(format version {FORMAT_VERSION})")
+        enc = _text(ds.attrs.get("encoding", ""))
+        if enc != ENCODING:
+            raise TableError(f"table {name!r}: dataset /{path} has encoding {enc!r}; expected {ENCODING!r}")
+        try:
+            step, offset = float(ds.attrs["step_db"]), float(ds.attrs["offset_db"])
+        except (KeyError, TypeError, ValueError):
+            step = offset = math.nan
+        if not (math.isfinite(step) and step > 0 and math.isfinite(offset)):
+            raise TableError(f"table {name!r}: dataset /{path} has no valid step_db and offset_db attributes; "
+                             "expected a step > 0 dB and a finite offset [dB]")
+        self._ds[key] = ds
+        self._codec[key] = (step, offset)
+
+    def _read_check(self, name: str) -> None:
+        """The build's check (``check_json``, ``/check``): per cell the largest error measured, per metric."""
+        self.check = None
+        self.check_cells = {}
+        self._cell_shape = tuple(max(n - 1, 1) for n in self.shape[:3])
+        self._cell_strides = (self._cell_shape[1] * self._cell_shape[2], self._cell_shape[2])
+        self._cell_errors = None
+        if CHECK_ATTR not in self.attrs:
+            if CHECK_GROUP in self._f:
+                raise TableError(f"table {name!r}: group /{CHECK_GROUP} without the root attribute {CHECK_ATTR}; "
+                                 "expected both or neither")
+            return
+        try:
+            check = json.loads(self.attrs[CHECK_ATTR])
+        except (TypeError, ValueError, RecursionError):
+            check = None
+        if not isinstance(check, dict):
+            raise TableError(f"table {name!r}: root attribute {CHECK_ATTR} is not the JSON object tablegen build "
+                             f"writes; {REBUILD}")
+        cells = {}
+        for key in (*CHECK_METRICS, "count"):
+            path = f"{CHECK_GROUP}/cells/{key}"
+            v = np.asarray(self._dataset(name, path, self._cell_shape)[()])
+            if key == "count":
+                if v.dtype.kind not in "iu" or np.any(v < 0):
+                    raise TableError(f"table {name!r}: /{path} holds {v.dtype} values; expected counts >= 0")
+                v = v.astype(np.int64)
+            else:
+                v = v.astype(np.float64)
+                if np.any(v[np.isfinite(v)] < 0) or np.any(np.isinf(v)):
+                    raise TableError(f"table {name!r}: /{path} holds a negative or infinite error; expected "
+                                     "errors >= 0 dB or NaN")
+            cells[key] = v
+        self.check = check
+        self.check_cells = cells
+        flat = [cells[m].ravel().tolist() for m in CHECK_METRICS]
+        self._cell_errors = [MappingProxyType(dict(zip(CHECK_METRICS, vals, strict=True)))
+                             for vals in zip(*flat, strict=True)]  # fmt: skip
+
     def _verify_header(self, name: str) -> None:
-        """Every attribute and small dataset against ``checksums_json`` (version 2)."""
+        """Every attribute and small dataset against ``checksums_json``."""
         try:
             stored = json.loads(_text(self._f.attrs[CHECKSUMS_ATTR]))
             good = (isinstance(stored, dict) and stored.get("algorithm") == CHECKSUM_ALGORITHM
@@ -606,25 +784,36 @@ class Table:
                                   f"{', '.join(self.sources)}")
         return source
 
+    def _harmonic_source(self, source: str) -> str:
+        s = self._source(source)
+        if s not in self.harmonic_sources:
+            raise InputRangeError(f"source: the harmonics of {source!r} are not stored in table {str(self.path)!r} "
+                                  f"(only its levels); expected {' or '.join(self.harmonic_sources)}, or a table "
+                                  "built with [table] source_harmonics = true in its grid file")
+        return s
+
     # ------------------------------------------------------------------------------------------ grid points
     def _slab(self, kind: str, source: str, metric, flat: int) -> np.ndarray:
-        """One grid point's sphere, flat: (n_az * n_el,) levels [dB] or (n_az * n_el, 40) harmonics as
-        10 log10(ms / p_ref^2) [dB]; the pole rows averaged over azimuth; cached (LRU, bounded in bytes)."""
+        """One grid point's sphere, flat: (n_az * n_el,) levels [dB] or (n_az * n_el, 40) harmonic levels
+        10 log10(ms / p_ref^2) [dB], float32, decoded from the stored codes; the pole rows averaged over
+        azimuth; cached (LRU, bounded in bytes)."""
         key = (kind, source, metric, flat)
         v = self._cache.get(key)
         if v is not None:
             return v
-        a, problem = self._read_point(kind, source, metric, flat)
+        q, problem = self._read_point(kind, source, metric, flat)
         if problem:
             raise TableError(f"table {str(self.path)!r}: {problem}")
-        if kind == "harmonics":
-            with np.errstate(invalid="ignore"):
-                a = (10.0 * np.log10(np.maximum(a, np.float32(MS_FLOOR)) / np.float32(P_REF**2))).astype(np.float32)
+        step, offset = self._codec[(kind, source, metric)]
+        a = q.astype(np.float32)
+        a *= np.float32(step)
+        a += np.float32(offset)
+        if self._status_flat[flat] != STATUS_OK:
+            a[q == CODE_NAN] = np.nan
         with np.errstate(invalid="ignore"):
             # levels below 0 dB at r_ref are inaudible; flooring them bounds the interpolation in dB toward the
             # silent axis of a hovering rotor (about -180 dB at the poles at mu = 0; docs/table-format.md)
             a = np.maximum(a, np.float32(LEVEL_FLOOR_DB), out=a)  # NaN stays NaN
-        with np.errstate(invalid="ignore"):
             a[:, 0] = a[:, 0].mean(axis=0)
             a[:, -1] = a[:, -1].mean(axis=0)
         a = a.reshape(self._n_az * self._n_el, *a.shape[2:])
@@ -633,9 +822,9 @@ class Table:
         return a
 
     def _read_point(self, kind: str, source: str, metric, flat: int):
-        """One grid point's sphere as stored (float32, (n_az, n_el[, 40])), verified: its CRC-32 (version 2)
-        and, at an ok point, finite values (and mean squares >= 0). Returns ``(array, None)`` or
-        ``(None, what is wrong)`` (a phrase naming the dataset and the point)."""
+        """One grid point's sphere as stored, verified: its CRC-32 and, at an ok point, no NaN code. Returns
+        ``(codes q (uint16, (n_az, n_el[, 40])), None)`` or ``(None, what is wrong)`` (a phrase naming the dataset
+        and the point)."""
         i, rest = divmod(flat, self._strides[0])
         j, k = divmod(rest, self._strides[1])
         ds = self._ds[(kind, source, metric)]
@@ -645,38 +834,31 @@ class Table:
                     f"{math.degrees(self.alpha_tpp[j]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
 
         try:
-            a = np.ascontiguousarray(ds[i, j, k], dtype="<f4")
+            z = np.ascontiguousarray(ds[i, j, k], dtype="<u2")
         except (OSError, ValueError, RuntimeError) as exc:
             return None, f"cannot read {where()} ({exc}); the file is damaged: {REBUILD}"
-        if self._point_crc is not None:
-            want = self._point_crc[(kind, source, metric)][flat]
-            got = zlib.crc32(a)
-            if got != want:
-                return None, (f"{where()} does not match its checksum (crc32 {got:08x} read, {want:08x} stored); "
-                              f"the file is damaged or was changed after the build: {REBUILD}")
+        want = self._point_crc[(kind, source, metric)][flat]
+        got = zlib.crc32(z)
+        if got != want:
+            return None, (f"{where()} does not match its checksum (crc32 {got:08x} read, {want:08x} stored); "
+                          f"the file is damaged or was changed after the build: {REBUILD}")
+        q = _decode_codes(z)
         if self._status_flat[flat] == STATUS_OK:
-            bad = ~np.isfinite(a)
-            if kind == "harmonics" and not bad.any():
-                bad = a < 0
+            bad = q == CODE_NAN
             if bad.any():
-                what = "mean squares >= 0 Pa^2" if kind == "harmonics" else "levels"
                 pos = tuple(int(x) for x in np.argwhere(bad)[0])
-                return None, (f"{where()}, an ok point (status 1), holds {float(a[pos])!r} at {list(pos)}; "
-                              f"expected finite {what}: {REBUILD}")
-        return a, None
+                return None, (f"{where()}, an ok point (status 1), holds NaN (code {CODE_NAN}) at {list(pos)}; "
+                              f"expected finite levels: {REBUILD}")
+        return q, None
 
     def verify(self) -> dict:
-        """Read and check every grid point's sphere of every dataset (levels and harmonics, every source): its
-        CRC-32 and, at ok points, its values (the header was verified at open). Bypasses the cache.
+        """Read and check every grid point's sphere of every dataset (levels of every source, the harmonics
+        stored): its CRC-32 and, at ok points, its values (the header was verified at open). Bypasses the cache.
 
         Returns ``{"points", "datasets", "spheres", "seconds"}``; raises :class:`TableError` naming the bad
-        datasets and points (the first three, and how many), or for a version-1 table (nothing to verify
-        against).
+        datasets and points (the first three, and how many).
         """
         name = str(self.path)
-        if not self.checksums:
-            raise TableError(f"table {name!r}: format_version 1 carries no checksums, so its data cannot be "
-                             f"verified; expected format_version {FORMAT_VERSION}: {REBUILD}")
         t0 = time.perf_counter()
         n_points = len(self._status_flat)
         problems = []
@@ -700,7 +882,7 @@ class Table:
         A live service calls it once at start-up so that a state entering a new grid cell does not wait for
         eight sphere reads from the file (about 1 ms each). Returns ``{"points", "of", "bytes", "seconds"}``.
         """
-        s = self._source(source)
+        s = self._harmonic_source(source)
         ms = [self.metric_name(m) for m in metrics]
         limit = self._cache.max_bytes if max_bytes is None else min(int(max_bytes), self._cache.max_bytes)
         per = self._n_az * self._n_el * 4 * (self.n_harmonics + len(ms))  # float32 bytes per point
@@ -772,13 +954,107 @@ class Table:
                     corners.append((flat, wi * wj * wk))
                     if st[flat] != STATUS_OK:
                         failed.append((idx[0] + di, idx[1] + dj, idx[2] + dk))
-        w = _Where(tuple(corners), tuple(clamped), req, tuple(side), tuple(failed))
+        cs0, cs1 = self._cell_strides
+        cell = idx[0] * cs0 + idx[1] * cs1 + idx[2]
+        w = _Where(tuple(corners), tuple(clamped), req, tuple(side), tuple(failed), cell)
         self._where_memo = (req, w)
         return w
 
     def _lookup(self, w: _Where, values) -> Lookup:
+        err = _NO_CHECK if self._cell_errors is None else self._cell_errors[w.cell]
         return Lookup(values, w.clamped[0], w.clamped[1], w.clamped[2], w.requested, w.side, any(w.side),
-                      bool(w.failed), w.failed)  # fmt: skip
+                      bool(w.failed), w.failed, err)  # fmt: skip
+
+    def storage(self) -> dict:
+        """How the points are stored: ``{"bytes_per_point", "step_db": {"total", "per_source"}, "max_error_db":
+        {"total", "per_source"}}`` (the file's size over its grid points; the quantisation steps and their
+        rounding bound, step / 2)."""
+        steps = {s: self._codec[("levels", s, self.metrics[0])][0] for s in self.sources} if self.metrics else {}
+        tot = steps.get("total", math.nan)
+        per = max((v for s, v in steps.items() if s != "total"), default=math.nan)
+        return {"bytes_per_point": self.path.stat().st_size / max(len(self._status_flat), 1),
+                "step_db": {"total": tot, "per_source": per},
+                "max_error_db": {"total": 0.5 * tot, "per_source": 0.5 * per}}  # fmt: skip
+
+    # ------------------------------------------------------------------------------------ the table's error
+    def cell(self, mu, alpha_tpp, ct) -> tuple:
+        """The grid cell (i_mu, i_alpha, i_ct) of a state, clamped to the grid as a look-up is: cell i of an
+        axis spans nodes i and i + 1 (a state on a node belongs to the cell above it, the last node to the last
+        cell; an axis of one node has one cell, 0)."""
+        c = self._where(mu, alpha_tpp, ct).cell
+        s0, s1 = self._cell_strides
+        return (c // s0, (c % s0) // s1, c % s1)
+
+    def interp_error(self, mu, alpha_tpp, ct) -> dict:
+        """The build's measured interpolation error in the grid cell of each state (arrays of states, clamped
+        to the grid as a look-up is): ``{metric: array [dB]}`` for :data:`CHECK_METRICS` (NaN where nothing
+        was measured: ``Lookup.interp_error_db`` state by state, e.g. for a replay's series)."""
+        x = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (mu, alpha_tpp, ct)))
+        shape = x[0].shape
+        if not self.check_cells:
+            return {m: np.full(shape, np.nan) for m in CHECK_METRICS}
+        idx = []
+        for v, ax in zip(x, self._axes3, strict=True):
+            a = np.asarray(ax)
+            vv = np.clip(np.where(np.isfinite(v), v, a[0]), a[0], a[-1])
+            idx.append(np.zeros(shape, np.intp) if a.size == 1 else
+                       np.clip(np.searchsorted(a, vv, side="right") - 1, 0, a.size - 2))  # fmt: skip
+        bad = ~(np.isfinite(x[0]) & np.isfinite(x[1]) & np.isfinite(x[2]))
+        return {m: np.where(bad, np.nan, self.check_cells[m][tuple(idx)]) for m in CHECK_METRICS}
+
+    def check_report(self, limits: dict | None = None) -> dict | None:
+        """What the build's check points measured (None for a table built without ``[check]``): ``{"settings",
+        "limits_db", "loud_db", "points", "points_ok", "cells", "cells_checked", "max_error_db",
+        "p99_error_db", "above_limits": [{"cell", "mu", "alpha_tpp_deg", "ct", "ct_over_nominal", "count",
+        "bvispl_db", "oaspl_db"}, ...]}`` with the cells whose error exceeds a limit (default: the limits the
+        build stored, BVISPL 1.5 dB and OASPL 1 dB), the largest first."""
+        if self.check is None:
+            return None
+        lim = dict(self.check.get("limits_db") or CHECK_LIMITS_DB)
+        lim.update(limits or {})
+        cells = self.check_cells
+        count = cells["count"]
+        pts = self._f.get(f"{CHECK_GROUP}/points")
+        per_dir = {}
+        n_pts = n_ok = 0
+        if pts is not None:
+            st = np.asarray(pts["status"][()]) if "status" in pts else np.zeros(0)
+            n_pts, n_ok = int(st.size), int(np.sum(st == STATUS_OK))
+            for m in CHECK_METRICS:
+                e = np.asarray(pts[f"error/{m}"][()], dtype=np.float64) if f"error/{m}" in pts else np.zeros(0)
+                per_dir[m] = e[np.isfinite(e)]
+        above = []
+        over = np.zeros(count.shape, dtype=bool)
+        for m in CHECK_METRICS:
+            with np.errstate(invalid="ignore"):
+                over |= cells[m] > lim.get(m, math.inf)
+        ct0 = float(self.attrs["nominal_ct"])
+
+        def span(ax, i):
+            return [float(ax[i]), float(ax[min(i + 1, ax.size - 1)])]
+
+        for ijk in np.argwhere(over):
+            i, j, k = (int(v) for v in ijk)
+            ct = span(self.ct, k)
+            above.append({"cell": [i, j, k], "mu": span(self.mu, i),
+                          "alpha_tpp_deg": [math.degrees(v) for v in span(self.alpha_tpp, j)], "ct": ct,
+                          "ct_over_nominal": [v / ct0 for v in ct], "count": int(count[i, j, k]),
+                          **{m: _nan_none(cells[m][i, j, k]) for m in CHECK_METRICS}})  # fmt: skip
+        above.sort(key=lambda c: -max((c[m] or 0.0) / lim.get(m, math.inf) for m in CHECK_METRICS))
+        return {
+            "settings": self.check,
+            "limits_db": {m: lim.get(m) for m in CHECK_METRICS},
+            "loud_db": dict(self.check.get("loud_db") or CHECK_LOUD_DB),
+            "points": n_pts,
+            "points_ok": n_ok,
+            "cells": int(count.size),
+            "cells_checked": int(np.sum(count > 0)),
+            "max_error_db": {m: _nan_none(np.nanmax(cells[m])) if np.any(np.isfinite(cells[m])) else None
+                             for m in CHECK_METRICS},
+            "p99_error_db": {m: float(np.percentile(v, 99)) if v.size else None for m, v in per_dir.items()},
+            "loud_directions": {m: int(v.size) for m, v in per_dir.items()},
+            "above_limits": above,
+        }
 
     # ----------------------------------------------------------------------------------------- directions
     def directions(self, azimuth, elevation) -> SphereIndex:
@@ -867,7 +1143,7 @@ class Table:
         """Mean squares of BPF harmonics 1..40 [Pa^2] (or their levels [dB re 20 uPa] with ``db=True``) at a
         rotor state and directions; ``values`` have shape (*directions, 40). Interpolated in
         10 log10(mean square) and converted back."""
-        s = self._source(source)
+        s = self._harmonic_source(source)
         d = self._dirs(azimuth, elevation)
         w = self._where(mu, alpha_tpp, ct)
         if w.failed:
@@ -889,7 +1165,7 @@ class Table:
         the same numbers as :meth:`harmonics` sample by sample (tests/test_table.py), NaN where a grid point
         with weight > 0 failed or a state is not finite.
         """
-        s = self._source(source)
+        s = self._harmonic_source(source)
         x = [np.asarray(v, dtype=np.float64).ravel() for v in (mu, alpha_tpp, ct)]
         n = x[0].size
         if not (x[1].size == n and x[2].size == n):
@@ -974,7 +1250,8 @@ def open_table(path, cache_bytes: int = DEFAULT_CACHE_BYTES, *, require_checksum
     """Open and validate a Q-SAM table (see :class:`Table`); raises :class:`tablegen.errors.TableError` with
     one line naming the file and the problem when it cannot be used.
 
-    A version-2 table's checksums are verified (the header here, each point when first read). A version-1
-    table (no checksums) is opened with a :class:`TableWarning`, or refused when ``require_checksums``.
+    Its checksums are verified (the header here, each point when first read). A table of format version 1
+    or 2 is refused with the command that rebuilds it. ``require_checksums`` is kept for its callers (every
+    table this reader opens carries checksums).
     """
     return Table(path, cache_bytes, require_checksums=require_checksums)

@@ -111,11 +111,13 @@ def tiny(tmp_path_factory):
 
 
 def test_table_layout_round_trip(tiny, bell):
-    """Every axis, attribute and dataset of the table as docs/table-format.md (format version 2) says, and one
-    point equal to the pipeline's own result computed here (thickness of the column's middle C_T)."""
+    """Every axis, attribute and dataset of the table as docs/table-format.md (format version 3) says, and one
+    point equal to the pipeline's own result computed here (thickness of the column's middle C_T) to within
+    half the quantisation step: 0.04 dB for the total, 0.25 dB for the per-source split."""
     from tablegen.atmosphere import isa
     from tablegen.point import PointSettings, table_point, thickness_field
     from tablegen.rotor.tpp import tpp_condition
+    from tablegen.table import decode_sphere
     from tablegen.wake.loads import WakeOptions
 
     gpath, out, summary = tiny
@@ -130,7 +132,8 @@ def test_table_layout_round_trip(tiny, bell):
                              wake=WakeOptions(turns=1, dpsi=math.radians(10), wake_dpsi=math.radians(10)))  # fmt: skip
     with h5py.File(out, "r") as f:
         a = f.attrs
-        assert a["format"] == "qsam-table" and a["format_version"] == 2 and bool(a["complete"]) is True
+        assert a["format"] == "qsam-table" and a["format_version"] == 3 and bool(a["complete"]) is True
+        assert list(a["harmonic_sources"]) == ["total"] and "check_json" not in a and "check" not in f
         assert a["aircraft_name"] == "Bell 206B-3"
         assert a["aircraft_toml"] == BELL.read_text(encoding="utf-8")
         assert a["aircraft_sha256"] == hashlib.sha256(BELL.read_bytes()).hexdigest()
@@ -155,16 +158,19 @@ def test_table_layout_round_trip(tiny, bell):
         assert np.allclose(ax["elevation"][...], np.radians(np.arange(-90, 91, 30)), atol=1e-12)
         assert ax["azimuth"].attrs["unit"] == "rad" and ax["elevation"].attrs["unit"] == "rad"
         shape = (2, 2, 2, 12, 7)
+        steps = {"total": 0.08, "thickness": 0.5, "loading": 0.5, "bvi": 0.5}
         for src in ("total", "thickness", "loading", "bvi"):
             for m, unit in (("oaspl_db", "dB"), ("lf_db", "dB"), ("bvispl_db", "dB"), ("oaspl_dba", "dBA")):
                 d = f[f"levels/{src}/{m}"]
-                assert d.shape == shape and d.dtype == np.float32 and d.attrs["unit"] == unit
-                assert d.chunks == (1, 1, 1, 12, 7) and d.compression == "gzip" and d.compression_opts == 4
-                assert d.shuffle and np.all(np.isfinite(d[...]))
-            h = f[f"harmonics/{src}"]
-            assert h.shape == (*shape, 40) and h.dtype == np.float32 and h.attrs["unit"] == "Pa^2"
-            assert h.chunks == (1, 1, 1, 12, 7, 40) and h.compression == "gzip" and h.shuffle
-            assert np.all(h[...] >= 0)
+                assert d.shape == shape and d.dtype == np.uint16 and d.attrs["unit"] == unit
+                assert d.attrs["encoding"] == "qsam-db-u16-azimuth-delta-zigzag"
+                assert d.attrs["step_db"] == steps[src] and d.attrs["offset_db"] == 0.0
+                assert d.chunks == (1, 1, 1, 12, 7) and d.compression == "gzip" and d.compression_opts == 6
+                assert d.shuffle
+            assert (f"harmonics/{src}" in f) == (src == "total")  # the per-source harmonics only on request
+        h = f["harmonics/total"]
+        assert h.shape == (*shape, 40) and h.dtype == np.uint16 and h.attrs["unit"] == "dB"
+        assert h.attrs["step_db"] == 0.08 and h.chunks == (1, 1, 1, 12, 7, 40) and h.compression == "gzip"
         st = f["state"]
         units = {"lambda_tpp": "1", "lambda_i": "1", "theta0": "rad", "A1": "rad", "B1": "rad", "a0": "rad",
                  "airspeed": "m/s", "thrust": "N", "miss_distance": "m"}  # fmt: skip
@@ -180,19 +186,23 @@ def test_table_layout_round_trip(tiny, bell):
         ref = table_point(bell, mu, alpha, ct, rho=rho, speed_of_sound=c, settings=settings, thickness=th, catch=True)
         for src in ("total", "thickness", "loading", "bvi"):
             for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba"):
-                assert np.array_equal(f[f"levels/{src}/{m}"][1, 0, 1], ref.grid(m, src).astype(np.float32))
-            want = ref.levels[src].harmonic_ms.reshape(12, 7, 40).astype(np.float32)
-            assert np.array_equal(f[f"harmonics/{src}"][1, 0, 1], want)
+                got = decode_sphere(f[f"levels/{src}/{m}"][1, 0, 1], steps[src])
+                want = np.maximum(ref.grid(m, src).astype(np.float32), 0.0)  # below 0 dB: the reader's floor
+                assert np.max(np.abs(got - want)) <= 0.5 * steps[src] + 2e-5, (src, m)
+        got = decode_sphere(f["harmonics/total"][1, 0, 1], 0.08)
+        ms = ref.levels["total"].harmonic_ms.reshape(12, 7, 40).astype(np.float32).astype(np.float64)
+        want = np.maximum(10.0 * np.log10(np.maximum(ms, 1e-30) / 4e-10), 0.0)
+        assert np.max(np.abs(got - want)) <= 0.04 + 2e-5
         assert st["thrust"][1, 0, 1] == ref.state.thrust and st["theta0"][1, 0, 1] == ref.state.theta0
         # integrity (docs/table-format.md, "Integrity"): a CRC-32 per point sphere, and of everything else
         for src in ("total", "thickness", "loading", "bvi"):
-            for key in [f"levels/{src}/{m}" for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")] + [
-                    f"harmonics/{src}"]:  # fmt: skip
+            for key in [f"levels/{src}/{m}" for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")] + (
+                    ["harmonics/total"] if src == "total" else []):  # fmt: skip
                 c = f[f"checksums/{key}"]
                 assert c.shape == (2, 2, 2) and c.dtype == np.uint32
                 data = f[key][...]
                 for ijk in np.ndindex(2, 2, 2):
-                    assert int(c[ijk]) == zlib.crc32(np.ascontiguousarray(data[ijk], dtype="<f4").tobytes()), key
+                    assert int(c[ijk]) == zlib.crc32(np.ascontiguousarray(data[ijk], dtype="<u2").tobytes()), key
         rec = json.loads(a["checksums_json"])
         assert rec["algorithm"] == "crc32"
         want = {"/@" + k for k in a if k != "checksums_json"}
@@ -242,10 +252,18 @@ isa_dt = -60
         reason = f["state/reason"].asstr()[...]
         assert np.array_equal(status[:, :, 0], [[1, 1], [2, 2]])
         assert reason[0, 0, 0] == "" and "Mach number" in reason[1, 0, 0] and "Mach number" in reason[1, 1, 0]
+    from tablegen.table import decode_sphere, open_table
+
+    with h5py.File(tmp_path / "cold.h5", "r") as f:
         for src in ("total", "thickness", "loading", "bvi"):
-            lv = f[f"levels/{src}/oaspl_db"][...]
-            assert np.all(np.isnan(lv[1])) and np.all(np.isfinite(lv[0]))
-            assert np.all(np.isnan(f[f"harmonics/{src}"][1]))
+            lv = f[f"levels/{src}/oaspl_db"]
+            for ijk in np.ndindex(2, 2, 1):  # a failed point: code 65535 (NaN) everywhere
+                v = decode_sphere(lv[ijk], 0.5)
+                assert np.all(np.isnan(v)) if ijk[0] == 1 else np.all(np.isfinite(v))
+        assert np.all(np.isnan(decode_sphere(f["harmonics/total"][1, 0, 0], 0.08)))
+    with open_table(tmp_path / "cold.h5") as t:
+        assert np.all(np.isnan(t.point(1, 1, 0))) and np.all(np.isfinite(t.point(0, 1, 0)))
+    with h5py.File(tmp_path / "cold.h5", "r") as f:
         assert np.all(np.isnan(f["state/thrust"][1])) and np.all(np.isfinite(f["state/thrust"][0]))
 
 
@@ -353,6 +371,20 @@ BAD_GRIDS = {
                           "sphere_step_deg: 7.0; expected a divisor of 180"),
     "point setting type": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[point]\nn_t_bvi = 1024.5\n",
                            "point.n_t_bvi: 1024.5; expected an integer"),
+    "unknown check key": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[check]\npoint = 3\n",
+                          "[check]: unknown key 'point'"),
+    "check points type": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[check]\npoints = 2.5\n",
+                          "check.points: 2.5; expected an integer"),
+    "negative check points": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[check]\npoints = -1\n",
+                              "check.points: -1; expected an integer 0..100000"),
+    "no check points": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[check]\nseed = 3\n",
+                        "[check]: no check points"),
+    "check directions": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[check]\npoints = 2\n"
+                         "directions = 0\n", "check.directions: 0; expected an integer 1..10000"),
+    "table key": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[table]\nsource_harmonic = true\n",
+                  "[table]: unknown key 'source_harmonic'"),
+    "table value": ("[axes]\nmu = [0.1]\nalpha_tpp_deg = [0.0]\nct = [0.004]\n[table]\nsource_harmonics = 1\n",
+                    "table.source_harmonics: 1; expected true or false"),
 }  # fmt: skip
 
 

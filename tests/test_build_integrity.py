@@ -33,7 +33,7 @@ from .test_build import TINY_POINT, assert_same_tables, group_alive
 h5py = pytest.importorskip("h5py", reason="h5py (extra 'table') is needed for the tables")
 
 from tablegen.errors import TableError  # noqa: E402
-from tablegen.table import TableWarning, open_table  # noqa: E402
+from tablegen.table import open_table  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 BELL = REPO / "configs" / "bell206b3.toml"
@@ -401,24 +401,42 @@ def _state(reference, idx):
         return float(t.mu[idx[0]]), float(t.alpha_tpp[idx[1]]), float(t.ct[idx[2]])
 
 
-@pytest.mark.parametrize("damage", ["negative harmonic", "NaN harmonic", "NaN level", "raw bit in a chunk"])
+def rechecksum(f, key=None, idx=None) -> None:
+    """After an edit through h5py, the checksums as a build would write them (the point's of ``key`` at
+    ``idx``, then the header's): only the value checks can then find the edit."""
+    from tablegen.table import header_digests, point_checksum
+
+    if key is not None:
+        f[f"checksums/{key}"][idx] = point_checksum(f[key][idx])
+    f.attrs["checksums_json"] = json.dumps({"algorithm": "crc32", "digests": header_digests(f)})
+
+
+@pytest.mark.parametrize("damage", ["changed code", "NaN code", "NaN harmonic code", "raw bit in a chunk"])
 def test_damaged_point_data_is_refused_at_its_first_read_and_by_info_verify(damage, reference, tmp_path, capsys):
-    """A point's data changed after the build (through h5py: a negative or NaN mean square, a NaN level at
-    an ok point; or one raw bit of its compressed chunk): opening still works (it reads no point), the first
-    read of that point is refused naming the dataset and the point, and ``tablegen info --verify`` exits 2
-    naming them. Other points stay readable."""
+    """A point's data changed after the build (through h5py: one code changed, so its checksum differs; or
+    the code of NaN written at an ok point with its checksum rewritten, which only the value check finds; or
+    one raw bit of its compressed chunk): opening still works (it reads no point), the first read of that
+    point is refused naming the dataset and the point, and ``tablegen info --verify`` exits 2 naming them.
+    Other points stay readable."""
+    from tablegen.table import decode_sphere, encode_sphere
+
     idx = (0, 1, 0)
     path = copy_of(reference, tmp_path, "point.h5")
-    key = "levels/total/bvispl_db" if damage == "NaN level" else "harmonics/total"
+    key = "harmonics/total" if damage in ("NaN harmonic code", "raw bit in a chunk") else "levels/total/bvispl_db"
     with h5py.File(path, "r+") as f:
         ds = f[key]
         if damage == "raw bit in a chunk":
             info = ds.id.get_chunk_info_by_coord((*idx, 0, 0, 0))
             offset, size = info.byte_offset, info.size
-        else:
+        elif damage == "changed code":
             v = ds[idx]
-            v[(3, 2, 5) if v.ndim == 3 else (3, 2)] = -1e-3 if damage == "negative harmonic" else np.nan
+            v[3, 2] += 1
             ds[idx] = v
+        else:
+            lv = decode_sphere(ds[idx], ds.attrs["step_db"])
+            lv[(3, 2, 5) if lv.ndim == 3 else (3, 2)] = np.nan
+            ds[idx] = encode_sphere(lv, ds.attrs["step_db"])
+            rechecksum(f, key, idx)
     if damage == "raw bit in a chunk":
         flip_at(path, offset + size // 2, 4)
     mu, alpha, ct = _state(reference, idx)
@@ -431,71 +449,60 @@ def test_damaged_point_data_is_refused_at_its_first_read_and_by_info_verify(dama
                 t.level(mu, alpha, ct, d, metric="bvispl_db")
         msg = str(exc.value)
         assert f"/{key} at point {idx}" in msg and "\n" not in msg, msg
+        if damage.startswith("NaN"):
+            assert "an ok point (status 1), holds NaN (code 65535)" in msg, msg
         other = _state(reference, (1, 2, 1))
         assert np.all(np.isfinite(t.harmonics(*other, d).values))
     line = one_line_error(capsys, "info", path, "--verify")
-    assert f"/{key} at point {idx}" in line and "1 of 320 point spheres are bad" in line, line
+    assert f"/{key} at point {idx}" in line and "1 of 272 point spheres are bad" in line, line
 
 
 def test_info_verify_passes_the_build_and_a_state_made_non_finite_is_refused(reference, tmp_path, capsys):
     assert main(["info", str(reference), "--verify", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert info["checksums"] is True and info["format_version"] == 2
-    assert info["verify"]["spheres"] == 16 * 20 and info["verify"]["points"] == 16
+    assert info["checksums"] is True and info["format_version"] == 3
+    assert info["verify"]["spheres"] == 16 * 17 and info["verify"]["points"] == 16
     assert main(["info", str(reference), "--verify"]) == 0
-    assert "verified: 320 point spheres" in capsys.readouterr().out
+    assert "verified: 272 point spheres" in capsys.readouterr().out
 
-    def nan_state(f):
-        f["state/theta0"][0, 0, 0] = np.nan
-
-    # a non-finite state at an ok point is refused at open, even in a table without checksums
-    path = as_version_1(copy_of(reference, tmp_path, "state.h5"), nan_state)
-    with pytest.raises(TableError, match=r"/state/theta0 is nan at point \(0, 0, 0\), an ok point"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", TableWarning)
-            open_table(path)
-
-
-def as_version_1(path: Path, edit=None) -> Path:
-    """The table as an older build wrote it: format version 1, no checksums."""
+    # a non-finite state at an ok point is refused at open, even with checksums that match it
+    path = copy_of(reference, tmp_path, "state.h5")
     with h5py.File(path, "r+") as f:
-        del f["checksums"]
-        del f.attrs["checksums_json"]
-        f.attrs["format_version"] = 1
-        if edit:
-            edit(f)
-    return path
+        f["state/theta0"][0, 0, 0] = np.nan
+        rechecksum(f)
+    with pytest.raises(TableError, match=r"/state/theta0 is nan at point \(0, 0, 0\), an ok point"):
+        open_table(path)
 
 
-def test_a_version_1_table_opens_with_a_warning_and_verify_refuses_it(reference, tmp_path, capsys):
-    """Format version 1 (no checksums) stays readable, with a TableWarning; its values are still checked when
-    a point is read; ``require_checksums=True`` and ``tablegen info --verify`` refuse it with a line saying
-    to rebuild."""
-    old = as_version_1(copy_of(reference, tmp_path, "v1.h5"))
-    with pytest.warns(TableWarning, match="format_version 1 carries no checksums"):
-        t = open_table(old)
-    with t:
-        assert t.checksums is False and t.format_version == 1
-        assert math.isfinite(float(t.level(*_state(reference, (1, 1, 1)), 0.0, 0.0).values))
-    with pytest.raises(TableError, match=r"no checksums.*rebuild it with tablegen build"):
-        open_table(old, require_checksums=True)
-    assert main(["info", str(old)]) == 0
-    cap = capsys.readouterr()
-    assert cap.err.strip().startswith("tablegen info: warning: ") and cap.err.strip().count("\n") == 0
-    assert "checksums: none" in cap.out
-    line = one_line_error(capsys, "info", old, "--verify")
-    assert "no checksums" in line and "rebuild" in line
+@pytest.mark.parametrize("version", [1, 2])
+def test_a_table_of_an_older_format_version_is_refused_with_the_rebuild_command(version, reference, tmp_path,
+                                                                                capsys):
+    """A table an older build wrote (format version 1 or 2: float32 levels and mean squares) is refused by the
+    reader, ``tablegen info`` (with and without --verify) and a real ``tablegen plot`` in one line that gives
+    the ``tablegen build`` command rebuilding it (exit 2)."""
+    from tests.conftest import run_cli
 
-    def negative(f):
-        v = f["harmonics/total"][1, 1, 1]
-        v[0, 0, 0] = -1.0
-        f["harmonics/total"][1, 1, 1] = v
-
-    bad = as_version_1(copy_of(reference, tmp_path, "v1-bad.h5"), negative)
-    with pytest.warns(TableWarning):
-        t = open_table(bad)
-    with t, pytest.raises(TableError, match=r"/harmonics/total at point \(1, 1, 1\).*an ok point.*-1\.0"):
-        t.harmonics(*_state(reference, (1, 1, 1)), 0.0, 0.0)
+    old = copy_of(reference, tmp_path, f"v{version}.h5")
+    with h5py.File(old, "r+") as f:
+        f.attrs["format_version"] = version
+        if version == 1:
+            del f["checksums"]
+            del f.attrs["checksums_json"]
+    cmd = f"tablegen build --aircraft AIRCRAFT.toml --grid GRID.toml --out {old} --force"
+    with pytest.raises(TableError) as exc:
+        open_table(old)
+    assert f"format_version {version} is an older layout" in str(exc.value) and cmd in str(exc.value)
+    assert "grid 'integrity', aircraft 'Bell 206B-3'" in str(exc.value)
+    for args in (["info", old], ["info", old, "--verify"]):
+        line = one_line_error(capsys, *args)
+        assert cmd in line, line
+    mu, alpha, ct = _state(reference, (0, 0, 0))
+    p = run_cli("plot", str(old), "--mu", f"{mu}", "--alpha-tpp-deg", f"{math.degrees(alpha)}", "--ct", f"{ct}",
+                "-o", str(tmp_path / "sphere.png"))  # fmt: skip
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert lines[0].startswith("tablegen plot: error: ") and cmd in lines[0], lines[0]
+    assert not (tmp_path / "sphere.png").exists()
 
 
 def _content(path) -> dict:
@@ -537,20 +544,4 @@ def test_single_bit_flips_anywhere_in_a_table_are_refused_or_harmless(reference,
             refused += 1
             continue
         assert _same(_content(path), good), f"bit {bit} of byte {pos} was accepted with other data"
-    assert refused >= 45, refused
-
-
-def test_the_clis_show_a_table_warning_as_one_line(reference, tmp_path):
-    """A version-1 table through ``tablegen plot`` (a real subprocess): the TableWarning is one line on stderr,
-    ``tablegen plot: warning: ...`` (tablegen.errors.one_line_warnings), not Python's two-line form."""
-    pytest.importorskip("matplotlib")
-    from tests.conftest import run_cli
-
-    old = as_version_1(copy_of(reference, tmp_path, "v1-plot.h5"))
-    mu, alpha, ct = _state(reference, (0, 0, 0))
-    p = run_cli("plot", str(old), "--mu", f"{mu}", "--alpha-tpp-deg", f"{math.degrees(alpha)}", "--ct", f"{ct}",
-                "-o", str(tmp_path / "sphere.png"))  # fmt: skip
-    assert p.returncode == 0, p.stderr
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("tablegen plot: warning: "), p.stderr
-    assert "checksums" in lines[0] and "warnings.warn" not in p.stderr
+    assert refused >= 30, refused  # the rest fell in unused space or bookkeeping HDF5 does not rely on

@@ -1,11 +1,12 @@
 """The table reader (tablegen.table) and its commands (tablegen info, tablegen plot), on HDF5 files written
-here with h5py in the layout of docs/table-format.md (format version 2 with its checksums, or 1), independent
-of the build.
+here with h5py in the layout of docs/table-format.md (format version 3 with its checksums), independent of
+the build.
 
-The synthetic table's levels and harmonic log-mean-squares are linear in (mu, alpha_TPP, C_T, azimuth,
-elevation) except at the poles (a pole is one point: the same value at every azimuth, as the build writes
-it), so trilinear x bilinear interpolation must reproduce them exactly (to float32 precision) inside the grid;
-the expected values come from the linear formula, not from the reader.
+The synthetic table's levels and harmonic levels are linear in (mu, alpha_TPP, C_T, azimuth, elevation)
+except at the poles (a pole is one point: the same value at every azimuth, as the build writes it), so
+trilinear x bilinear interpolation must reproduce them inside the grid to within the rounding of the stored
+codes (the file's step, 0.002 dB here, so at most 0.001 dB); the expected values come from the linear
+formula, not from the reader.
 """
 
 from __future__ import annotations
@@ -38,6 +39,32 @@ M_OFF = {"oaspl_db": 0.0, "lf_db": -3.0, "bvispl_db": -6.0, "oaspl_dba": -10.0}
 S_OFF = {"total": 0.0, "thickness": -5.0, "loading": -2.0, "bvi": -8.0}
 FAILED = (2, 0, 2)  # mu 0.17, alpha -4 deg, C_T 0.0038
 P_REF = 20e-6
+#: The synthetic tables' quantisation step [dB] (the build's are coarser; any step is read from the file) and
+#: the tolerance of a look-up against the linear formula: half a step, and float32.
+STEP = 0.002
+TOL = 0.5 * STEP + 5e-5
+ENCODING = "qsam-db-u16-azimuth-delta-zigzag"
+
+
+def codes(db, step=STEP, offset=0.0):
+    """The layout of docs/table-format.md, written here from its description (not with the reader's encoder):
+    q = round((level - offset) / step), 0 below the offset, 65535 for NaN; along azimuth (the first sphere
+    axis) the difference from the previous azimuth modulo 2^16, zigzag-mapped."""
+    a = np.asarray(db, dtype=np.float64)
+    lv = np.where(np.isfinite(a), a, offset)  # NaN is 65535 below; -inf (a mean square of 0) is code 0
+    q = np.where(np.isnan(a), 65535, np.clip(np.rint((lv - offset) / step), 0, 65534)).astype(np.int64)
+    az_axis = a.ndim - (3 if a.shape[-1] == 40 else 2)
+    d = np.diff(q, axis=az_axis, prepend=0) % 65536
+    s = np.where(d >= 32768, d - 65536, d)  # as int16
+    return np.where(s >= 0, 2 * s, -2 * s - 1).astype(np.uint16)
+
+
+def decoded(z, step=STEP, offset=0.0):
+    """The levels of one stored point's codes (n_az, n_el[, 40]), decoded from the description."""
+    z = np.asarray(z, dtype=np.int64)
+    s = np.where(z % 2 == 0, z // 2, -(z + 1) // 2)
+    q = np.cumsum(s, axis=0) % 65536
+    return np.where(q == 65535, np.nan, offset + q * step)
 
 
 def base(mu, a_deg, ct):
@@ -64,9 +91,10 @@ def state_value(k, mu, alpha_rad, ct):
 
 
 def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, settings=None, failed=(FAILED,),
-                version=2, edit=None):
-    """A complete table in the layout of docs/table-format.md: version 2 (with its checksums, computed with the
-    reader's own functions) or version 1 (without). ``edit(f)`` changes the data before the checksums."""
+                version=3, edit=None, harmonic_sources=None, check=None):
+    """A complete table in the layout of docs/table-format.md, format version 3 with its checksums (computed
+    with the reader's own functions). ``edit(f)`` changes the data before the checksums; ``check`` = (errors
+    per metric over the cells, counts) writes the build's check datasets."""
     from tablegen.point import PointSettings
     from tablegen.table import header_digests, point_checksum
 
@@ -102,20 +130,24 @@ def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, s
         for name, v, unit in (("mu", MU, "1"), ("alpha_tpp", np.radians(ALPHA_DEG), "rad"), ("ct", CT, "1"),
                               ("azimuth", np.radians(AZ_DEG), "rad"), ("elevation", np.radians(EL_DEG), "rad")):
             f.create_dataset(f"axes/{name}", data=v).attrs["unit"] = unit
+        a["harmonic_sources"] = list(sources if harmonic_sources is None else harmonic_sources)
         chunks = (1, 1, 1, AZ_DEG.size, EL_DEG.size)
+
+        def point_dataset(key, values, unit):
+            for ijk in failed:
+                values[ijk] = np.nan
+            z = np.zeros(values.shape, np.uint16)
+            for ijk in np.ndindex(shape3):
+                z[ijk] = codes(values[ijk])
+            ds = f.create_dataset(key, data=z, chunks=(*chunks, *values.shape[5:]), compression="gzip",
+                                  compression_opts=6, shuffle=True)
+            ds.attrs.update({"unit": unit, "encoding": ENCODING, "step_db": STEP, "offset_db": 0.0})
+
         for s in sources:
             for m in metrics:
-                v = level(M, A, C, Z, E, m, s).astype(np.float32)
-                for ijk in failed:
-                    v[ijk] = np.nan
-                ds = f.create_dataset(f"levels/{s}/{m}", data=v, chunks=chunks, compression="gzip",
-                                      compression_opts=4, shuffle=True)
-                ds.attrs["unit"] = "dBA" if m.endswith("dba") else "dB"
-            ms = (P_REF**2 * 10.0 ** (0.1 * harmonic_db(M, A, C, Z, E, s))).astype(np.float32)
-            for ijk in failed:
-                ms[ijk] = np.nan
-            f.create_dataset(f"harmonics/{s}", data=ms, chunks=(*chunks, 40), compression="gzip",
-                             compression_opts=4, shuffle=True).attrs["unit"] = "Pa^2"
+                point_dataset(f"levels/{s}/{m}", level(M, A, C, Z, E, m, s), "dBA" if m.endswith("dba") else "dB")
+            if s in a["harmonic_sources"]:
+                point_dataset(f"harmonics/{s}", harmonic_db(M, A, C, Z, E, s), "dB")
         Ms, As, Cs = np.meshgrid(MU, np.radians(ALPHA_DEG), CT, indexing="ij")
         for k, name in enumerate(STATE_NAMES):
             v = state_value(k, Ms, As, Cs)
@@ -129,16 +161,24 @@ def write_table(path, *, metrics=METRICS, sources=SOURCES, aircraft_toml=None, s
             reason[ijk] = "trim: no converged solution (synthetic failure)"
         f.create_dataset("state/status", data=status)
         f.create_dataset("state/reason", data=reason, dtype=h5py.string_dtype("utf-8"))
+        if check is not None:
+            errors, count = check
+            for m, e in errors.items():
+                f.create_dataset(f"check/cells/{m}", data=np.asarray(e, np.float64))
+            f.create_dataset("check/cells/count", data=np.asarray(count, np.int32))
+            a["check_json"] = json.dumps({"points": int(np.sum(count)), "directions": 10,
+                                          "limits_db": {"bvispl_db": 1.5, "oaspl_db": 1.0},
+                                          "loud_db": {"bvispl_db": 80.0, "oaspl_db": 85.0}})
         if edit is not None:
             edit(f)
-        if version >= 2:
-            for key in [f"levels/{s}/{m}" for s in sources for m in metrics] + [f"harmonics/{s}" for s in sources]:
-                data = f[key][...]
-                crc = np.zeros(shape3, np.uint32)
-                for ijk in np.ndindex(shape3):
-                    crc[ijk] = point_checksum(data[ijk])
-                f.create_dataset(f"checksums/{key}", data=crc)
-            a["checksums_json"] = json.dumps({"algorithm": "crc32", "digests": header_digests(f)})
+        for key in [f"levels/{s}/{m}" for s in sources for m in metrics] + [f"harmonics/{s}" for s in sources
+                                                                             if s in a["harmonic_sources"]]:
+            data = f[key][...]
+            crc = np.zeros(shape3, np.uint32)
+            for ijk in np.ndindex(shape3):
+                crc[ijk] = point_checksum(data[ijk])
+            f.create_dataset(f"checksums/{key}", data=crc)
+        a["checksums_json"] = json.dumps({"algorithm": "crc32", "digests": header_digests(f)})
     return path
 
 
@@ -176,7 +216,7 @@ def test_open_exposes_axes_provenance_and_status(table):
 def test_grid_point_is_the_stored_sphere(table):
     got = table.point(1, 2, 0, "lf_db", "loading")
     want = level(MU[1], ALPHA_DEG[2], CT[0], AZ_DEG[:, None], EL_DEG[None, :], "lf_db", "loading")
-    np.testing.assert_allclose(got, want, atol=2e-5)
+    np.testing.assert_allclose(got, want, atol=TOL)
 
 
 # ----------------------------------------------------------------------------------------- interpolation
@@ -190,16 +230,16 @@ def test_levels_are_exact_for_a_linear_field_inside_the_grid(table):
         for metric, source in (("oaspl_db", "total"), ("bvispl_db", "bvi"), ("oaspl_dba", "thickness")):
             r = table.level(mu, math.radians(a), ct, np.radians(az), np.radians(el), metric=metric, source=source)
             assert not r.outside_envelope and not r.failed_point
-            np.testing.assert_allclose(r.values, level(mu, a, ct, az, el, metric, source), atol=5e-5)
+            np.testing.assert_allclose(r.values, level(mu, a, ct, az, el, metric, source), atol=TOL)
 
 
 def test_full_sphere_and_precomputed_directions_agree(table):
     s = table.sphere(0.14, math.radians(1.0), 0.0032, metric="lf", source="total")
     want = level(0.14, 1.0, 0.0032, AZ_DEG[:, None], EL_DEG[None, :], "lf_db")
-    np.testing.assert_allclose(s.values, want, atol=5e-5)
+    np.testing.assert_allclose(s.values, want, atol=TOL)
     d = table.directions(np.radians([10.0, 123.0]), np.radians([-45.0, 12.5]))
     r = table.level(0.14, math.radians(1.0), 0.0032, d, metric="lf_db")
-    np.testing.assert_allclose(r.values, level(0.14, 1.0, 0.0032, [10.0, 123.0], [-45.0, 12.5], "lf_db"), atol=5e-5)
+    np.testing.assert_allclose(r.values, level(0.14, 1.0, 0.0032, [10.0, 123.0], [-45.0, 12.5], "lf_db"), atol=TOL)
 
 
 def test_a_few_directions_are_indexed_like_many(table):
@@ -228,7 +268,7 @@ def test_azimuth_is_periodic(table):
     b = level(*state[:1], 2.0, 0.0035, 0.0, 20.0)  # the field at azimuth 0
     s = np.array([0.5, 0.25, 0.5, 0.5, 1.0])  # fraction of the way from 350 to 360
     want = b + 0.02 * 350.0 * (1.0 - s)
-    np.testing.assert_allclose(r.values, want, atol=5e-5)
+    np.testing.assert_allclose(r.values, want, atol=TOL)
 
 
 def test_each_pole_is_one_point(table):
@@ -236,12 +276,12 @@ def test_each_pole_is_one_point(table):
     pole_up = level(0.14, 2.0, 0.0035, 0.0, 90.0)
     pole_dn = level(0.14, 2.0, 0.0035, 0.0, -90.0)
     az = np.radians([0.0, 37.0, 180.0, 299.0])
-    np.testing.assert_allclose(table.level(*state, az, math.pi / 2).values, pole_up, atol=5e-5)
-    np.testing.assert_allclose(table.level(*state, az, -math.pi / 2).values, pole_dn, atol=5e-5)
+    np.testing.assert_allclose(table.level(*state, az, math.pi / 2).values, pole_up, atol=TOL)
+    np.testing.assert_allclose(table.level(*state, az, -math.pi / 2).values, pole_dn, atol=TOL)
     # half-way between the 80 deg ring and the pole: the mean of the ring's value and the pole's
     mid = table.level(*state, np.radians(40.0), np.radians(85.0)).values
     ring = level(0.14, 2.0, 0.0035, 40.0, 80.0)
-    assert mid == pytest.approx(0.5 * (ring + pole_up), abs=5e-5)
+    assert mid == pytest.approx(0.5 * (ring + pole_up), abs=TOL)
 
 
 def test_harmonics_interpolate_the_log_of_the_mean_square(table):
@@ -251,9 +291,9 @@ def test_harmonics_interpolate_the_log_of_the_mean_square(table):
     r = table.harmonics(mu, math.radians(a), ct, np.radians(az), np.radians(el), source="loading")
     assert r.values.shape == (3, 40)
     want_db = harmonic_db(mu, a, ct, az, el, "loading")
-    np.testing.assert_allclose(10.0 * np.log10(r.values / P_REF**2), want_db, atol=5e-5)
+    np.testing.assert_allclose(10.0 * np.log10(r.values / P_REF**2), want_db, atol=TOL)
     rdb = table.harmonics(mu, math.radians(a), ct, np.radians(az), np.radians(el), source="loading", db=True)
-    np.testing.assert_allclose(rdb.values, want_db, atol=5e-5)
+    np.testing.assert_allclose(rdb.values, want_db, atol=TOL)
 
 
 def test_rotor_state_is_interpolated(table):
@@ -268,7 +308,7 @@ def test_outside_the_grid_clamps_and_flags(table):
     assert r.outside_envelope and r.side == (1, -1, 0) and r.outside == {"mu": 1, "alpha_tpp": -1}
     assert (r.mu, r.alpha_tpp, r.ct) == (pytest.approx(0.17), pytest.approx(math.radians(-4.0)), 0.0031)
     assert r.requested[0] == 0.25
-    assert r.values == pytest.approx(level(0.17, -4.0, 0.0031, 0.0, 0.0), abs=5e-5)  # not extrapolated
+    assert r.values == pytest.approx(level(0.17, -4.0, 0.0031, 0.0, 0.0), abs=TOL)  # not extrapolated
     s = table.state(0.14, 0.0, 0.01)
     assert s.side == (0, 0, 1) and s.values["theta0"] == pytest.approx(state_value(2, 0.14, 0.0, 0.0038))
     inside = table.level(0.17, math.radians(9.0), 0.0030, 0.0, 0.0)  # on the grid's edge: inside
@@ -284,7 +324,7 @@ def test_failed_corner_gives_nan_and_flag(table):
     assert h.failed_point and np.all(np.isnan(h.values))
     # the failed point has zero weight on mu = 0.15 (a grid line): not used, not flagged
     ok = table.level(0.15, a, 0.0037, 0.0, 0.0)
-    assert not ok.failed_point and ok.values == pytest.approx(level(0.15, -3.0, 0.0037, 0.0, 0.0), abs=5e-5)
+    assert not ok.failed_point and ok.values == pytest.approx(level(0.15, -3.0, 0.0037, 0.0, 0.0), abs=TOL)
 
 
 def test_bad_arguments_are_refused(table):
@@ -306,7 +346,7 @@ def test_cache_stays_bounded(table_file):
             mu, a, ct = rng.uniform(0.13, 0.15), rng.uniform(-4.0, 9.0), rng.uniform(0.003, 0.0038)
             m = METRICS[rng.integers(4)]
             r = t.level(mu, math.radians(a), ct, np.radians(123.0), np.radians(-31.0), metric=m)
-            assert r.values == pytest.approx(level(mu, a, ct, 123.0, -31.0, m), abs=5e-5)
+            assert r.values == pytest.approx(level(mu, a, ct, 123.0, -31.0, m), abs=TOL)
             info = t.cache_info
             assert info["bytes"] <= 5 * slab and info["entries"] <= 5
         t.harmonics(0.14, 0.0, 0.0033, 0.0, 0.0)  # a harmonic sphere is larger than the whole cache
@@ -318,10 +358,9 @@ def test_cache_stays_bounded(table_file):
 def _bad_files(table_file, tmp):
     """(name, path, part of the expected message)."""
     out = []
-    p = tmp / "version3.h5"
-    out.append(("version", variant(table_file, p, lambda f: f.attrs.__setitem__("format_version", 3)),
-                "format_version 3 is not supported; this reader supports format_version 2 (and 1, without "
-                "checksums)"))
+    p = tmp / "version4.h5"
+    out.append(("version", variant(table_file, p, lambda f: f.attrs.__setitem__("format_version", 4)),
+                "format_version 4 is not supported; this reader supports format_version 3"))
     out.append(("complete False", variant(table_file, tmp / "incomplete.h5",
                                           lambda f: f.attrs.__setitem__("complete", False)), "incomplete"))
     out.append(("complete missing", variant(table_file, tmp / "nocomplete.h5",
@@ -436,7 +475,7 @@ def test_plot_descent_sweep_looks_up_the_trimmed_states(table, table_file, tmp_p
                         "bvispl_db", "total")  # fmt: skip
     assert res["descent"].size == 21 and not np.any(res["outside"]) and not np.any(res["failed"])
     want = level(res["mu"], np.degrees(res["alpha_tpp"]), res["ct"], 180.0, -30.0, "bvispl_db")
-    np.testing.assert_allclose(res["table"], want, atol=5e-5)
+    np.testing.assert_allclose(res["table"], want, atol=TOL)
     assert np.all(np.diff(res["alpha_tpp"]) > 0)  # steeper descent, TPP tilted further back
     out = tmp_path / "sweep.png"
     assert main(["plot", str(table_file), "--sweep", "descent", "--airspeed-kt", "60", "--azimuth", "180",
@@ -483,12 +522,20 @@ def test_failed_state_is_refused_by_the_sphere_plot(table_file, tmp_path, capsys
 
 def test_silent_directions_are_floored_at_0_db(tmp_path):
     """A hovering rotor radiates no harmonics on its axis (about -180 dB at the poles): read back at 0 dB, so
-    that interpolation in dB toward such a node stays bounded (docs/table-format.md, "Reading a table")."""
+    that interpolation in dB toward such a node stays bounded (docs/table-format.md, "Reading a table"). Here
+    the dataset's offset is -200 dB (in 0.01 dB steps), so the stored codes hold the -180 dB and the reader
+    floors them."""
 
     def silent(f):
-        lv = f["levels/total/oaspl_db"][0, 1, 1]
-        lv[:, -1] = -180.0
-        f["levels/total/oaspl_db"][0, 1, 1] = lv
+        ds = f["levels/total/oaspl_db"]
+        z = ds[...]
+        for ijk in np.ndindex(z.shape[:3]):
+            lv = decoded(z[ijk])
+            if ijk == (0, 1, 1):
+                lv[:, -1] = -180.0
+            z[ijk] = codes(lv, step=0.01, offset=-200.0)
+        ds[...] = z
+        ds.attrs.update({"offset_db": -200.0, "step_db": 0.01})
 
     path = write_table(tmp_path / "silent.h5", edit=silent)
     with open_table(path, cache_bytes=0) as t:
@@ -496,3 +543,133 @@ def test_silent_directions_are_floored_at_0_db(tmp_path):
         assert np.all(got[:, -1] == 0.0) and np.all(got[:, :-1] > 50.0)
         mid = float(t.level(0.14, 0.0, CT[1], 0.0, math.pi / 2).values)
         assert mid > 0.5 * (0.0 + level(0.15, 0.0, CT[1], 0.0, 90.0)) - 0.5
+
+
+# ------------------------------------------------------------------------------- format version 3 storage
+def test_a_point_is_stored_as_the_documented_codes(table_file):
+    """The bytes in the file are the layout docs/table-format.md describes (decoded here from the description):
+    uint16 codes of the level in dB, zigzag-mapped differences along azimuth, the step and offset as attributes;
+    and the build's encoder (tablegen.table.encode_sphere) writes exactly those codes."""
+    from tablegen.table import decode_sphere, encode_sphere
+
+    with h5py.File(table_file, "r") as f:
+        ds = f["levels/loading/lf_db"]
+        assert ds.dtype == np.uint16 and ds.attrs["encoding"] == ENCODING and ds.chunks == (1, 1, 1, 36, 19)
+        got = decoded(ds[1, 2, 0], ds.attrs["step_db"], ds.attrs["offset_db"])
+        h = f["harmonics/bvi"]
+        got_h = decoded(h[0, 3, 1], h.attrs["step_db"], h.attrs["offset_db"])
+        failed = decoded(ds[FAILED])
+    want = level(MU[1], ALPHA_DEG[2], CT[0], AZ_DEG[:, None], EL_DEG[None, :], "lf_db", "loading")
+    assert np.max(np.abs(got - want)) <= 0.5 * STEP + 1e-9
+    want_h = harmonic_db(MU[0], ALPHA_DEG[3], CT[1], AZ_DEG[:, None], EL_DEG[None, :], "bvi")
+    assert np.max(np.abs(got_h - want_h)) <= 0.5 * STEP + 1e-9
+    assert np.all(np.isnan(failed))
+    rng = np.random.default_rng(4)
+    for shape, step in (((36, 19), 0.08), ((12, 7, 40), 0.5), ((72, 37, 40), 0.08)):
+        x = rng.uniform(-20.0, 160.0, shape)
+        x[0, 0] = -np.inf  # a mean square of 0
+        z = encode_sphere(x, step)
+        assert z.dtype == np.uint16 and np.array_equal(z, codes(x, step))
+        back = decode_sphere(z, step)
+        assert back.dtype == np.float32
+        np.testing.assert_allclose(back, np.maximum(x, 0.0), rtol=0, atol=0.5 * step + 2e-5)
+    assert np.all(np.isnan(decode_sphere(encode_sphere(np.full((12, 7), np.nan), 0.08), 0.08)))
+    with pytest.raises(ValueError, match="above the code range"):
+        encode_sphere(np.full((12, 7), 6000.0), 0.08)
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_a_table_of_an_older_format_version_is_refused_with_the_rebuild_command(version, table_file, tmp_path,
+                                                                                capsys):
+    """Format versions 1 and 2 (float32) are refused in one line that gives the tablegen build command."""
+    from tablegen.cli import main
+
+    old = variant(table_file, tmp_path / f"v{version}.h5", lambda f: (f.attrs.__setitem__("format_version", version),
+                                                                     f.attrs.__setitem__("grid_name", "quick")))
+    with pytest.raises(TableError) as exc:
+        open_table(old)
+    msg = str(exc.value)
+    assert f"format_version {version} is an older layout" in msg and "\n" not in msg
+    assert f"rebuild it: tablegen build --aircraft AIRCRAFT.toml --grid quick --out {old} --force" in msg, msg
+    assert main(["info", str(old)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "tablegen build --aircraft AIRCRAFT.toml --grid quick" in err
+    other = variant(table_file, tmp_path / f"v{version}-own.h5", lambda f: f.attrs.__setitem__("format_version",
+                                                                                                version))
+    with pytest.raises(TableError, match=r"--grid GRID\.toml --out .* --force \(it was built for grid 'synthetic'"):
+        open_table(other)
+
+
+def test_the_harmonics_of_a_source_the_table_does_not_store_are_refused(tmp_path):
+    """The per-source harmonics are optional ([table] source_harmonics): without them the source's levels are
+    read, its harmonics refused in one line naming the grid key."""
+    path = write_table(tmp_path / "total-only.h5", harmonic_sources=["total"])
+    with open_table(path) as t:
+        assert t.harmonic_sources == ("total",)
+        r = t.level(0.14, 0.0, 0.0033, 0.0, 0.0, metric="bvispl", source="bvi")
+        assert float(r.values) == pytest.approx(level(0.14, 0.0, 0.0033, 0.0, 0.0, "bvispl_db", "bvi"), abs=TOL)
+        with pytest.raises(InputRangeError, match=r"harmonics of 'bvi' are not stored.*source_harmonics = true"):
+            t.harmonics(0.14, 0.0, 0.0033, 0.0, 0.0, source="bvi")
+        assert np.all(np.isfinite(t.harmonics(0.14, 0.0, 0.0033, 0.0, 0.0).values))
+        assert t.verify()["datasets"] == 4 * 4 + 1
+
+
+# ------------------------------------------------------------------------------------- the table's own error
+CELL_ERR = {"bvispl_db": np.arange(12.0).reshape(2, 3, 2) * 0.5, "oaspl_db": np.arange(12.0).reshape(2, 3, 2) * 0.2}
+CELL_ERR["bvispl_db"][1, 2, 0] = np.nan  # a cell without a check point
+CELL_ERR["oaspl_db"][1, 2, 0] = np.nan
+CELL_COUNT = np.ones((2, 3, 2), np.int32)
+CELL_COUNT[1, 2, 0] = 0
+
+
+@pytest.fixture(scope="module")
+def checked_file(tmp_path_factory):
+    return write_table(tmp_path_factory.mktemp("checked") / "checked.h5", check=(CELL_ERR, CELL_COUNT))
+
+
+def test_every_lookup_returns_the_measured_error_of_its_cell(checked_file, table):
+    """``Lookup.interp_error_db`` is the stored error of the grid cell the (clamped) state lies in, for every
+    kind of look-up; NaN where the cell had no check point, and everywhere in a table built without [check]."""
+    with open_table(checked_file) as t:
+        for (mu, a, ct), cell in (((0.14, 2.0, 0.0031), (0, 1, 0)), ((0.16, 5.0, 0.0036), (1, 2, 1)),
+                                  ((0.15, 0.0, 0.0034), (1, 1, 1)), ((0.17, 9.0, 0.0038), (1, 2, 1)),
+                                  ((0.30, -9.0, 0.0001), (1, 0, 0)), ((0.135, -1.0, 0.0035), (0, 0, 1))):
+            # (0.15, 0, 0.0034) is on nodes: the cell above; (0.17, 9, 0.0038) the last node: the last cell
+            alpha = math.radians(a)
+            want = {m: CELL_ERR[m][cell] for m in ("bvispl_db", "oaspl_db")}
+            for look in (t.level(mu, alpha, ct, 0.3, -0.2), t.harmonics(mu, alpha, ct, 0.3, -0.2),
+                         t.sphere(mu, alpha, ct), t.state(mu, alpha, ct)):
+                assert dict(look.interp_error_db) == pytest.approx(want), (mu, a, ct)
+            assert t.cell(mu, alpha, ct) == cell
+        empty = t.level(0.16, math.radians(5.0), 0.0032, 0.0, 0.0).interp_error_db  # cell (1, 2, 0): NaN
+        assert set(empty) == {"bvispl_db", "oaspl_db"} and all(math.isnan(v) for v in empty.values())
+        with pytest.raises(TypeError):
+            empty["bvispl_db"] = 0.0  # read-only
+        series = t.interp_error([0.14, 0.16, np.nan], np.radians([2.0, 5.0, 0.0]), [0.0031, 0.0036, 0.0031])
+        assert series["bvispl_db"][:2].tolist() == [CELL_ERR["bvispl_db"][0, 1, 0], CELL_ERR["bvispl_db"][1, 2, 1]]
+        assert math.isnan(series["oaspl_db"][2])
+    plain = table.level(0.14, 0.0, 0.0033, 0.0, 0.0).interp_error_db
+    assert set(plain) == {"bvispl_db", "oaspl_db"} and all(math.isnan(v) for v in plain.values())
+    assert table.check is None and table.check_report() is None
+
+
+def test_info_lists_the_cells_above_the_limits(checked_file, table_file, capsys):
+    from tablegen.cli import main
+
+    assert main(["info", str(checked_file), "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)["check"]
+    over = {tuple(x["cell"]) for x in c["above_limits"]}
+    want = {ijk for ijk in np.ndindex(2, 3, 2) if CELL_ERR["bvispl_db"][ijk] > 1.5 or CELL_ERR["oaspl_db"][ijk] > 1.0}
+    assert over == want and (0, 2, 0) in over and (0, 1, 1) not in over  # 1.5 and 0.6 dB: at, not above, the limit
+    assert c["cells"] == 12 and c["cells_checked"] == 11 and c["limits_db"] == {"bvispl_db": 1.5, "oaspl_db": 1.0}
+    assert c["max_error_db"]["bvispl_db"] == pytest.approx(5.5)
+    first = c["above_limits"][0]
+    assert first["cell"] == [1, 2, 1] and first["mu"] == pytest.approx([0.15, 0.17])
+    assert first["alpha_tpp_deg"] == pytest.approx([4.0, 9.0]) and first["count"] == 1
+    assert main(["info", str(checked_file)]) == 0
+    text = capsys.readouterr().out
+    assert f"cells above the limits (BVISPL 1.5 dB, OASPL 1 dB): {len(want)}:" in text
+    assert "cell (1, 2, 1): mu 0.15..0.17, alpha_TPP 4..9 deg" in text and "BVISPL 5.50 dB, OASPL 2.20 dB" in text
+    assert "cell (0, 1, 1):" not in text
+    assert main(["info", str(table_file)]) == 0
+    assert "check: none" in capsys.readouterr().out

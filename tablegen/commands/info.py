@@ -4,11 +4,15 @@ Axes (count, range, unit), status counts (ok / failed, with the first few failur
 (aircraft, grid, point settings, reference radius, atmosphere, code version, creation time) and the file
 size. Human text by default; ``--json`` prints one object with stable keys (``file``, ``file_size_bytes``,
 ``format``, ``format_version``, ``complete``, ``axes``, ``sources``, ``metrics``, ``n_harmonics``,
-``status``, ``provenance``, ``checksums``). A file that is not a complete table is refused with one line
-(exit 2). ``--verify`` also reads every grid point of every dataset and checks it against its checksum and,
-at an ok point, its values (finite, mean squares >= 0); it exits 2 with one line naming the bad datasets and
-points, and refuses a version-1 table (no checksums to verify against). With ``--json`` the result is the
-key ``verify``.
+``status``, ``provenance``, ``checksums``, ``harmonic_sources``, ``storage``, ``check``). A file that is not a
+complete table is refused with one line (exit 2), a table of an older format version with the command that
+rebuilds it. ``--verify`` also reads every grid point of every dataset and checks it against its checksum
+and, at an ok point, its values (no NaN code); it exits 2 with one line naming the bad datasets and points.
+With ``--json`` the result is the key ``verify``.
+
+The table's own error (docs/table-format.md, "The table's own error"): for a table built with check points
+the text lists the grid cells whose measured interpolation error is above the limits (BVISPL 1.5 dB, OASPL
+1 dB over loud directions), the largest first (the first :data:`N_CELLS`; ``--json``: all, key ``check``).
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from tablegen.table import AXES, TableWarning, open_table
 
 #: Failed points listed with their reason.
 N_REASONS = 5
+#: Cells above the check limits listed in the text (--json lists all).
+N_CELLS = 20
 _ANGLES = ("alpha_tpp", "azimuth", "elevation")
 
 
@@ -67,6 +73,9 @@ def table_info(t) -> dict:
         "status": t.status_counts(N_REASONS),
         "provenance": prov,
         "checksums": t.checksums,
+        "harmonic_sources": list(t.harmonic_sources),
+        "storage": t.storage(),
+        "check": t.check_report(),
     }
 
 
@@ -110,13 +119,45 @@ def _text(info: dict) -> str:
                      f"C_T {f['ct']:.4g}: {f['reason']}")
     if s["failed"] > len(s["failed_first"]):
         lines.append(f"  ... and {s['failed'] - len(s['failed_first'])} more")
-    if not info["checksums"]:
-        lines.append("checksums: none (format version 1): damage to the data cannot be detected; rebuild the table")
+    st = info["storage"]
+    lines.append(f"storage: levels and harmonics in dB as uint16 codes, {st['bytes_per_point']:.0f} bytes a point "
+                 f"in the file; steps: total {st['step_db']['total']:g} dB, per source "
+                 f"{st['step_db']['per_source']:g} dB; harmonics of {', '.join(info['harmonic_sources'])}")
+    lines += _check_lines(info["check"])
     v = info.get("verify")
     if v:
         lines.append(f"verified: {v['spheres']} point spheres ({v['points']} points x {v['datasets']} datasets) "
                      f"match their checksums and hold valid values ({v['seconds']:.2f} s)")
     return "\n".join(lines)
+
+
+def _check_lines(c) -> list[str]:
+    if c is None:
+        return ["check: none (the grid had no [check] table): the table does not know its own interpolation error"]
+    lim = c["limits_db"]
+    mx, p99 = c["max_error_db"], c["p99_error_db"]
+
+    def db(v):
+        return "-" if v is None else f"{v:.2f} dB"
+
+    s = c["settings"]
+    lines = [f"check: {c['points']} check points ({c['points_ok']} ok) at {s.get('directions')} random directions "
+             f"each, in {c['cells_checked']} of {c['cells']} cells; interpolation error over loud directions "
+             f"(BVISPL >= {c['loud_db']['bvispl_db']:g} dB, OASPL >= {c['loud_db']['oaspl_db']:g} dB at r_ref): "
+             f"BVISPL max {db(mx['bvispl_db'])}, p99 {db(p99.get('bvispl_db'))}; OASPL max {db(mx['oaspl_db'])}, "
+             f"p99 {db(p99.get('oaspl_db'))}"]
+    above = c["above_limits"]
+    lines.append(f"cells above the limits (BVISPL {lim['bvispl_db']:g} dB, OASPL {lim['oaspl_db']:g} dB): "
+                 f"{len(above)}" + (":" if above else ""))
+    for cell in above[:N_CELLS]:
+        a0, a1 = cell["alpha_tpp_deg"]
+        k0, k1 = cell["ct_over_nominal"]
+        lines.append(f"  cell {tuple(cell['cell'])}: mu {cell['mu'][0]:.4g}..{cell['mu'][1]:.4g}, alpha_TPP "
+                     f"{a0:.4g}..{a1:.4g} deg, C_T {k0:.4g}..{k1:.4g} x nominal: BVISPL {db(cell['bvispl_db'])}, "
+                     f"OASPL {db(cell['oaspl_db'])} ({cell['count']} check points)")
+    if len(above) > N_CELLS:
+        lines.append(f"  ... and {len(above) - N_CELLS} more (tablegen info --json lists all)")
+    return lines
 
 
 def run(args) -> int:
