@@ -46,12 +46,12 @@ import numpy as np
 
 from tablegen.acoustics.condition import condition_loads, rotor_from_condition
 from tablegen.acoustics.metrics import LEVEL_NAMES, P_REF, harmonic_levels
-from tablegen.acoustics.noise import Medium, NoiseResult, PressureHistory, rotor_noise
+from tablegen.acoustics.noise import Medium, NoiseResult, PressureHistory, rotor_harmonics, rotor_noise
 from tablegen.acoustics.observers import hub_observers, sphere_grid
 from tablegen.errors import InputRangeError, UserError
 from tablegen.rotor.tpp import TPPCondition, tpp_condition
 from tablegen.wake.interactions import wake_report
-from tablegen.wake.loads import WakeOptions, bvi_acoustic_loads
+from tablegen.wake.loads import WakeOptions, azimuths, bvi_acoustic_loads, wake_filaments
 
 __all__ = [
     "MAX_SAMPLES",
@@ -141,15 +141,15 @@ class PointSettings:
         FW-H kernel.
     """
 
-    n_tau_thickness: int = 256
+    n_tau_thickness: int = 192
     n_t_thickness: int = 256
-    n_tau_loading: int = 256
+    n_tau_loading: int = 192
     n_t_loading: int = 256
-    n_tau_bvi: int = 1024
+    n_tau_bvi: int = 384
     n_t_bvi: int = 1024
-    n_span_thickness: int = 14
+    n_span_thickness: int = 8
     n_span_loads: int = 24
-    n_chord: int = 10
+    n_chord: int = 8
     n_chord_loading: int = 1
     sphere_step_deg: float = 5.0
     reference_radius_r: float = 20.0
@@ -157,6 +157,8 @@ class PointSettings:
     wake: WakeOptions = field(default_factory=WakeOptions)
     sources: tuple = SOURCES
     backend: str = "auto"
+    method: str = "harmonic"
+    thickness_quadrature: str = "gauss"
 
     def __post_init__(self):
         for name in ("n_t_thickness", "n_t_loading", "n_t_bvi"):
@@ -192,6 +194,11 @@ class PointSettings:
         object.__setattr__(self, "sources", canonical_sources(self.sources, "point settings.sources"))
         if self.backend not in ("auto", "numba", "numpy"):
             raise InputRangeError(f"point settings.backend: {self.backend!r}; expected 'auto', 'numba' or 'numpy'")
+        if self.method not in ("harmonic", "time"):
+            raise InputRangeError(f"point settings.method: {self.method!r}; expected 'harmonic' or 'time'")
+        if self.thickness_quadrature not in ("gauss", "panels"):
+            raise InputRangeError(f"point settings.thickness_quadrature: {self.thickness_quadrature!r}; expected "
+                                  "'gauss' or 'panels'")  # fmt: skip
 
     @classmethod
     def baseline(cls, **changes) -> PointSettings:
@@ -201,7 +208,8 @@ class PointSettings:
         strips (what ``tablegen noise`` and the descent sweep used).
         """
         return cls(**{"n_tau_thickness": 512, "n_t_thickness": 512, "n_tau_loading": 512, "n_t_loading": 512,
-                      "n_tau_bvi": 512, "n_t_bvi": 512, "n_span_thickness": 24, **changes})
+                      "n_tau_bvi": 512, "n_t_bvi": 512, "n_span_thickness": 24, "n_chord": 10, "method": "time",
+                      "thickness_quadrature": "panels", **changes})
 
     def to_dict(self) -> dict:
         """Plain-type description (for table attributes and JSON)."""
@@ -212,7 +220,8 @@ class PointSettings:
 
     def thickness_key(self) -> tuple:
         """What a reusable thickness field depends on (everything but the loads' settings)."""
-        return (self.n_t_thickness, self.n_tau_thickness, self.n_span_thickness, self.n_chord, self.backend)
+        return (self.n_t_thickness, self.n_tau_thickness, self.n_span_thickness, self.n_chord, self.backend,
+                self.method, self.thickness_quadrature)
 
 
 @dataclass(frozen=True)
@@ -306,15 +315,17 @@ class RotorState:
 class ThicknessField:
     """Thickness noise of one (mu, alpha_TPP) on a set of directions, reusable along C_T.
 
-    pressure : (n_unique, n_t_thickness) [Pa] over one revolution at the computed (unique) directions of
-    ``directions``.
+    amplitude : (n_unique, 40 N_b + 1) complex bin amplitudes c_m [Pa] of one revolution (bins m = 0..40 N_b)
+    at the computed (unique) directions of ``directions``.
+    pressure : (n_unique, n_t_thickness) [Pa] over one revolution there (``method="time"`` only, else None).
     """
 
     mu: float
     alpha_tpp: float
     directions: Directions
     key: tuple
-    pressure: np.ndarray
+    pressure: np.ndarray | None
+    amplitude: np.ndarray | None = None
 
 
 @dataclass
@@ -376,13 +387,37 @@ def thickness_field(aircraft, condition, directions: Directions | None = None, s
         if directions is None else directions
     first, _ = directions.unique()
     rotor = rotor_from_condition(aircraft, condition, settings.n_span_thickness)
+    obs = _observers(directions, first, rotor)
+    medium = _medium(condition, speed_of_sound)
+    n_bins = N_HARMONICS * aircraft.rotor.n_blades
+    if settings.method == "harmonic":
+        amp = rotor_harmonics(rotor, obs, None, thickness=True, medium=medium, n_bins=n_bins,
+                              n_tau=settings.n_tau_thickness, n_chord=settings.n_chord, backend=settings.backend,
+                              **_quadrature(settings))  # fmt: skip
+        return ThicknessField(float(condition.mu), float(condition.alpha_tpp), directions, settings.thickness_key(),
+                              None, amp["thickness"])  # fmt: skip
     res = rotor_noise(
-        rotor, _observers(directions, first, rotor), None, thickness=True, medium=_medium(condition, speed_of_sound),
-        n_tau=settings.n_tau_thickness, n_t=settings.n_t_thickness, n_chord=settings.n_chord,
-        backend=settings.backend,
+        rotor, obs, None, thickness=True, medium=medium, n_tau=settings.n_tau_thickness,
+        n_t=settings.n_t_thickness, n_chord=settings.n_chord, backend=settings.backend, **_quadrature(settings),
     )  # fmt: skip
+    pressure = res.sources["thickness"].pressure
     return ThicknessField(float(condition.mu), float(condition.alpha_tpp), directions, settings.thickness_key(),
-                          res.sources["thickness"].pressure)  # fmt: skip
+                          pressure, _amplitudes(pressure, n_bins, "thickness"))  # fmt: skip
+
+
+def _quadrature(settings):
+    """The thickness surface rule of the settings, as rotor_noise / rotor_harmonics keywords."""
+    return {"thickness_quadrature": settings.thickness_quadrature, "n_span_thickness": settings.n_span_thickness}
+
+
+def _time_thickness(aircraft, condition, obs, settings, medium):
+    """Time-domain thickness record (the "time" method, or the plots' records of the harmonic method)."""
+    rotor = rotor_from_condition(aircraft, condition, settings.n_span_thickness)
+    n_tau = settings.n_tau_thickness if settings.method == "time" else max(settings.n_tau_thickness,
+                                                                           settings.n_t_thickness)
+    res = rotor_noise(rotor, obs, None, thickness=True, medium=medium, n_tau=n_tau, n_t=settings.n_t_thickness,
+                      n_chord=settings.n_chord, backend=settings.backend, **_quadrature(settings))  # fmt: skip
+    return res.sources["thickness"].pressure
 
 
 def _amplitudes(pressure, n_bins, name):
@@ -457,7 +492,9 @@ def point_noise(
     medium = _medium(condition, speed_of_sound)
     loads_rotor = rotor_from_condition(aircraft, condition, settings.n_span_loads)
     obs = _observers(directions, first, loads_rotor)
-    pressures = {}
+    nb = aircraft.rotor.n_blades
+    n_bins = N_HARMONICS * nb
+    amps = {}
     if "thickness" in settings.sources:
         if thickness is not None:
             same = (thickness.key == settings.thickness_key() and abs(thickness.mu - float(condition.mu)) < 1e-12
@@ -471,38 +508,63 @@ def point_noise(
                     "thickness: the precomputed field is for another (mu, alpha_TPP), directions or thickness "
                     "settings; expected the same as this point's"
                 )
-            pressures["thickness"] = thickness.pressure
+            amps["thickness"] = thickness.amplitude
         else:
-            pressures["thickness"] = thickness_field(aircraft, condition, directions, settings, speed_of_sound).pressure
+            thickness = thickness_field(aircraft, condition, directions, settings, speed_of_sound)
+            amps["thickness"] = thickness.amplitude
+    loads = {}
+    filaments = None
+    if "bvi" in settings.sources or miss_distance:  # one quasi-steady wake for the bvi loads and the miss distance
+        filaments = wake_filaments(condition, azimuths(settings.wake), settings.wake)
     for name in ("loading", "bvi"):
         if name not in settings.sources:
             continue
-        n_tau = getattr(settings, f"n_tau_{name}")
         if name == "loading":
-            loads = condition_loads(condition, loads_rotor, n_tau, settings.inflow)
+            loads[name] = condition_loads(condition, loads_rotor, settings.n_tau_loading, settings.inflow)
         else:
-            loads = bvi_acoustic_loads(condition, loads_rotor, settings.wake)
-        lres = rotor_noise(
-            loads_rotor, obs, {name: loads}, thickness=False, medium=medium, n_tau=n_tau,
-            n_t=getattr(settings, f"n_t_{name}"), n_chord_loading=settings.n_chord_loading, backend=settings.backend,
-        )  # fmt: skip
-        pressures[name] = lres.sources[name].pressure
+            loads[name] = bvi_acoustic_loads(condition, loads_rotor, settings.wake, filaments=filaments)
+    if settings.method == "harmonic" and loads:
+        amps.update(rotor_harmonics(
+            loads_rotor, obs, loads, thickness=False, medium=medium, n_bins=n_bins,
+            n_tau={name: getattr(settings, f"n_tau_{name}") for name in loads},
+            n_chord_loading=settings.n_chord_loading, backend=settings.backend,
+        ))  # fmt: skip
     res = NoiseResult(observers=obs, bpf=loads_rotor.blade_passing_frequency,
                       revolution_frequency=1.0 / loads_rotor.period)  # fmt: skip
-    nb = aircraft.rotor.n_blades
-    n_bins = N_HARMONICS * nb
-    amps = {name: _amplitudes(pressures[name], n_bins, name) for name in SOURCES if name in pressures}
+    if settings.method == "time" or keep_pressure:
+        # time-domain histories: the "time" method's levels, or the plots' records (with the harmonic method at
+        # max(n_tau, n_t) source samples, the time-domain path's own converged resolution)
+        pressures = {}
+        if "thickness" in settings.sources:
+            pressures["thickness"] = thickness.pressure if thickness is not None and thickness.pressure is not None \
+                else _time_thickness(aircraft, condition, obs, settings, medium)
+        for name, ld in loads.items():
+            n_tau = getattr(settings, f"n_tau_{name}")
+            n_t = getattr(settings, f"n_t_{name}")
+            if settings.method == "harmonic":
+                n_tau = max(n_tau, n_t)
+                if name == "loading":
+                    ld = condition_loads(condition, loads_rotor, n_tau, settings.inflow)
+            lres = rotor_noise(
+                loads_rotor, obs, {name: ld}, thickness=False, medium=medium, n_tau=n_tau, n_t=n_t,
+                n_chord_loading=settings.n_chord_loading, backend=settings.backend,
+            )  # fmt: skip
+            pressures[name] = lres.sources[name].pressure
+        if settings.method == "time":
+            amps = {name: _amplitudes(pressures[name], n_bins, name) for name in SOURCES if name in pressures}
+        if keep_pressure:
+            n_t = max(p.shape[-1] for p in pressures.values())
+            dt = loads_rotor.period / n_t
+            for name in SOURCES:
+                if name in pressures:
+                    res.sources[name] = PressureHistory(name, _resampled(pressures[name], n_t), np.zeros(first.size),
+                                                        dt, loads_rotor.period, True)  # fmt: skip
+    amps = {name: amps[name] for name in SOURCES if name in amps}
     levels = {name: _levels(a, nb, res.revolution_frequency).take(inverse) for name, a in amps.items()}
     levels["total"] = _levels(sum(amps.values()), nb, res.revolution_frequency).take(inverse)
-    if keep_pressure:
-        n_t = max(p.shape[-1] for p in pressures.values())
-        dt = loads_rotor.period / n_t
-        for name, p in pressures.items():
-            res.sources[name] = PressureHistory(name, _resampled(p, n_t), np.zeros(first.size), dt,
-                                                loads_rotor.period, True)  # fmt: skip
     miss = math.nan
     if miss_distance:
-        miss = float(wake_report(condition, settings.wake).miss_distance)
+        miss = float(wake_report(condition, settings.wake, filaments=filaments).miss_distance)
     state = RotorState(
         lambda_tpp=float(condition.lambda_tpp), lambda_i=float(condition.lambda_i), theta0=float(condition.theta0),
         A1=float(condition.A1), B1=float(condition.B1), a0=float(condition.a0), airspeed=float(condition.airspeed),

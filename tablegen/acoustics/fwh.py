@@ -81,7 +81,7 @@ except ImportError:  # pragma: no cover - exercised when numba is absent
     prange = range
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "radiate"]
+__all__ = ["HAVE_NUMBA", "radiate", "radiate_harmonics"]
 
 _FOUR_PI = 4.0 * np.pi
 
@@ -407,6 +407,186 @@ def _kernel_py(tau, geo, src, loading, xo, vo, c, period, periodic, t_start, dt,
             mr_max[o] = mx
 
 
+# --------------------------------------------------------------------------------------------------
+# harmonics of a periodic field (frequency domain; the table point)
+# --------------------------------------------------------------------------------------------------
+def _harm_thickness_py(tau, g, qq, x0, x1, x2, w0, w1, w2, aa, c, cinv, tb, wb, mracc):
+    """Thickness samples of one source point for one observer: reception time tb[k] and quadrature weight
+    wb[k] = p_k dt/dτ (the summed 1A terms times the Jacobian (1 − M_r)/(1 − M_o,r), module docstring)."""
+    for k in range(tau.shape[0]):
+        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, _ = _geometry(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv)
+        mracc[k] = mr if mr > mracc[k] else mracc[k]
+        tb[k] = tau[k] + tt
+        jac = 1.0 / (oi * (1.0 - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
+        wb[k] = (qq[0, k] + qq[1, k] * (mdr + nf) * oi) * aoi * jac
+
+
+def _harm_loading_py(tau, g, ff, x0, x1, x2, w0, w1, w2, aa, c, cinv, tb, wb, mracc):
+    """Loading samples of one source point for one observer (as :func:`_harm_thickness_py`)."""
+    for k in range(tau.shape[0]):
+        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv = _geometry(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv)
+        mracc[k] = mr if mr > mracc[k] else mracc[k]
+        tb[k] = tau[k] + tt
+        fr = rh0 * ff[0, k] + rh1 * ff[1, k] + rh2 * ff[2, k]
+        fdr = rh0 * ff[3, k] + rh1 * ff[4, k] + rh2 * ff[5, k]
+        jac = 1.0 / (oi * (1.0 - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
+        wb[k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * aoi * jac
+
+
+def _spread_py(tb, wb, scale, n_grid, row):
+    """row[j] += wb[k] β3(j − u_k) with u_k = tb[k] scale mod n_grid (grid units).
+
+    β3 is the cubic cardinal B-spline (support 4 grid steps); its Fourier transform sinc⁴ is divided out
+    after the FFT of the row. ``row`` has n_grid + 3 entries: point j − 1 of the stencil of u_k is
+    row[j], the three entries past n_grid are the periodic wrap, folded back by the caller.
+    """
+    ginv = 1.0 / n_grid
+    for k in range(tb.shape[0]):
+        u = tb[k] * scale
+        u = u - n_grid * math.floor(u * ginv)
+        j = int(u)
+        j = j if j < n_grid else n_grid - 1  # u = n_grid exactly after rounding
+        x = u - j
+        om = 1.0 - x
+        x2 = x * x
+        w = wb[k]
+        b0 = om * om * om * (1.0 / 6.0)
+        b3 = x2 * x * (1.0 / 6.0)
+        b1 = (2.0 / 3.0) - x2 + 0.5 * x2 * x
+        b2 = 1.0 - b0 - b1 - b3
+        row[j] += w * b0
+        row[j + 1] += w * b1
+        row[j + 2] += w * b2
+        row[j + 3] += w * b3
+
+
+def _geometry32_py(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero):
+    """:func:`_geometry_py` in single precision (``one``, ``zero``: float32 constants, so that no literal
+    promotes a sample to double precision)."""
+    tk = tau[k]
+    d0 = x0 + w0 * tk - g[_G_Y, k]
+    d1 = x1 + w1 * tk - g[_G_Y + 1, k]
+    d2 = x2 + w2 * tk - g[_G_Y + 2, k]
+    m0 = g[_G_M, k]
+    m1 = g[_G_M + 1, k]
+    m2 = g[_G_M + 2, k]
+    b = d0 * w0 + d1 * w1 + d2 * w2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    s = math.sqrt(b * b + aa * dd)
+    bpos = b >= zero
+    num = b + s if bpos else dd
+    den = aa if bpos else s - b
+    zz = (c - (w0 * m0 + w1 * m1 + w2 * m2)) * num - (d0 * m0 + d1 * m1 + d2 * m2) * den
+    nd = num * den
+    vv = one / (nd * zz)
+    u = zz * vv
+    tt = num * num * u
+    tinv = den * den * u
+    rinv = tinv * cinv
+    oi = c * num * nd * vv
+    rh0 = (d0 + w0 * tt) * rinv
+    rh1 = (d1 + w1 * tt) * rinv
+    rh2 = (d2 + w2 * tt) * rinv
+    mr = rh0 * m0 + rh1 * m1 + rh2 * m2
+    mdr = rh0 * g[_G_MD, k] + rh1 * g[_G_MD + 1, k] + rh2 * g[_G_MD + 2, k]
+    aoi = rinv * oi * oi
+    nf = (mr - g[_G_MSQ, k]) * tinv
+    return tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv
+
+
+def _harm_thickness32_py(tau, g, qq, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero, tb, wb, mracc):
+    """:func:`_harm_thickness_py` in single precision."""
+    for k in range(tau.shape[0]):
+        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, _ = _geometry32(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv,
+                                                                  one, zero)  # fmt: skip
+        mracc[k] = mr if mr > mracc[k] else mracc[k]
+        tb[k] = tau[k] + tt
+        jac = one / (oi * (one - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
+        wb[k] = (qq[0, k] + qq[1, k] * (mdr + nf) * oi) * aoi * jac
+
+
+def _harm_loading32_py(tau, g, ff, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero, tb, wb, mracc):
+    """:func:`_harm_loading_py` in single precision."""
+    for k in range(tau.shape[0]):
+        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv = _geometry32(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c,
+                                                                     cinv, one, zero)  # fmt: skip
+        mracc[k] = mr if mr > mracc[k] else mracc[k]
+        tb[k] = tau[k] + tt
+        fr = rh0 * ff[0, k] + rh1 * ff[1, k] + rh2 * ff[2, k]
+        fdr = rh0 * ff[3, k] + rh1 * ff[4, k] + rh2 * ff[5, k]
+        jac = one / (oi * (one - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
+        wb[k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * aoi * jac
+
+
+def _harm_kernel32_py(tau, geo, src, loading, xo, vo, c, scale, grid, mr_max):
+    """:func:`_harm_kernel_py` with the samples in single precision (float32 inputs, float64 grid)."""
+    n_o = xo.shape[0]
+    n_p = geo.shape[0]
+    n_k = tau.shape[0]
+    n_grid = grid.shape[1] - 3
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    cinv = one / c
+    n_blk = (n_o + _OBS_BLOCK - 1) // _OBS_BLOCK
+    for blk in prange(n_blk):
+        o_lo = blk * _OBS_BLOCK
+        o_hi = min(n_o, o_lo + _OBS_BLOCK)
+        tb = np.empty(n_k, dtype=np.float32)
+        wb = np.empty(n_k, dtype=np.float32)
+        mracc = np.full((_OBS_BLOCK, n_k), np.float32(-1e30))
+        for p in range(n_p):
+            g = geo[p]
+            ss = src[p]
+            for o in range(o_lo, o_hi):
+                w0, w1, w2 = vo[o, 0], vo[o, 1], vo[o, 2]
+                aa = c * c - (w0 * w0 + w1 * w1 + w2 * w2)
+                ma = mracc[o - o_lo]
+                if loading:
+                    _harm_loading32(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, one, zero,
+                                    tb, wb, ma)  # fmt: skip
+                else:
+                    _harm_thickness32(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, one, zero,
+                                      tb, wb, ma)  # fmt: skip
+                _spread(tb, wb, scale, n_grid, grid[o])
+        for o in range(o_lo, o_hi):
+            mx = -1e300
+            for k in range(n_k):
+                mx = max(mx, mracc[o - o_lo, k])
+            mr_max[o] = mx
+
+
+def _harm_kernel_py(tau, geo, src, loading, xo, vo, c, scale, grid, mr_max):
+    n_o = xo.shape[0]
+    n_p = geo.shape[0]
+    n_k = tau.shape[0]
+    n_grid = grid.shape[1] - 3
+    cinv = 1.0 / c
+    n_blk = (n_o + _OBS_BLOCK - 1) // _OBS_BLOCK
+    for blk in prange(n_blk):
+        o_lo = blk * _OBS_BLOCK
+        o_hi = min(n_o, o_lo + _OBS_BLOCK)
+        tb = np.empty(n_k)
+        wb = np.empty(n_k)
+        mracc = np.full((_OBS_BLOCK, n_k), -1e300)
+        for p in range(n_p):
+            g = geo[p]
+            ss = src[p]
+            for o in range(o_lo, o_hi):
+                w0, w1, w2 = vo[o, 0], vo[o, 1], vo[o, 2]
+                aa = c * c - (w0 * w0 + w1 * w1 + w2 * w2)
+                ma = mracc[o - o_lo]
+                if loading:
+                    _harm_loading(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, tb, wb, ma)
+                else:
+                    _harm_thickness(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, tb, wb, ma)
+                _spread(tb, wb, scale, n_grid, grid[o])
+        for o in range(o_lo, o_hi):
+            mx = -1e300
+            for k in range(n_k):
+                mx = max(mx, mracc[o - o_lo, k])
+            mr_max[o] = mx
+
+
 if HAVE_NUMBA:
     _JIT = {"fastmath": {"contract"}, "error_model": "numpy", "cache": True}
     _geometry = numba.njit(inline="always", **_JIT)(_geometry_py)
@@ -417,8 +597,16 @@ if HAVE_NUMBA:
     _mark = numba.njit(**_JIT)(_mark_py)
     _evaluate = numba.njit(**_JIT)(_evaluate_py)
     _kernel = numba.njit(parallel=True, **_JIT)(_kernel_py)
+    _harm_thickness = numba.njit(**_JIT)(_harm_thickness_py)
+    _harm_loading = numba.njit(**_JIT)(_harm_loading_py)
+    _spread = numba.njit(**_JIT)(_spread_py)
+    _harm_kernel = numba.njit(parallel=True, **_JIT)(_harm_kernel_py)
+    _geometry32 = numba.njit(inline="always", **_JIT)(_geometry32_py)
+    _harm_thickness32 = numba.njit(**_JIT)(_harm_thickness32_py)
+    _harm_loading32 = numba.njit(**_JIT)(_harm_loading32_py)
+    _harm_kernel32 = numba.njit(parallel=True, **_JIT)(_harm_kernel32_py)
 else:  # pragma: no cover
-    _kernel = None
+    _kernel = _harm_kernel = _harm_kernel32 = None
 
 
 def _pack(c, v, a, y, q, q_dot, force, force_dot):
@@ -552,3 +740,149 @@ def radiate(
             "expected subsonic sources (M_r < 1): Formulation 1A is singular at M_r = 1"
         )
     return out, mr_max
+
+
+#: Spreading grid of :func:`radiate_harmonics`: at least this many points per harmonic kept (a power of 2).
+_GRID_PER_HARMONIC = 12
+
+
+def _harmonics_numpy(tau, y, v, a, q, qd, f, fd, xo, vo, c, scale_t, n_h, chunk=2_000_000):
+    """Reference: the trapezoidal sums Σ_k p_k (dt/dτ)_k e^{−i h θ_k}, θ_k = scale_t t_k, by direct evaluation."""
+    n_o, n_p, n_k = xo.shape[0], y.shape[0], tau.size
+    out = np.zeros((n_o, n_h + 1), dtype=complex)
+    mr_max = np.full(n_o, -np.inf)
+    h = np.arange(n_h + 1)
+    per_obs = max(1, int(chunk // max(1, n_p * n_k * (n_h + 1) // 8)))
+    for o0 in range(0, n_o, per_obs):
+        sl = slice(o0, min(n_o, o0 + per_obs))
+        tr, terms, mrm = _integrand_numpy(tau, y, v, a, q, qd, f, fd, xo[sl], vo[sl], c, False)
+        mr_max[sl] = mrm
+        d = xo[sl, None, None, :] + vo[sl, None, None, :] * tau[None, None, :, None] - y[None]
+        rv = d + vo[sl, None, None, :] * (tr - tau)[..., None]
+        rh = rv / np.linalg.norm(rv, axis=-1, keepdims=True)
+        mr = np.einsum("opki,pki->opk", rh, v) / c
+        mor = np.einsum("opki,oi->opk", rh, vo[sl]) / c
+        w = terms[0] * (1.0 - mr) / (1.0 - mor)
+        ph = np.exp(-1j * (scale_t * tr)[..., None] * h)
+        out[sl] = np.einsum("opk,opkh->oh", w, ph)
+    return out, mr_max
+
+
+def radiate_harmonics(
+    tau,
+    y,
+    v,
+    a,
+    observers,
+    speed_of_sound,
+    *,
+    q=None,
+    q_dot=None,
+    force=None,
+    force_dot=None,
+    period,
+    n_harmonics,
+    fold=1,
+    backend="auto",
+    precision="single",
+):
+    """Fourier coefficients of the periodic Formulation 1A pressure at observers moving with the sources' frame.
+
+    The frequency-domain counterpart of :func:`radiate` in its periodic mode (module docstring,
+    "Harmonics"): the same 1A integrand p_k at the same source samples, but instead of interpolating the
+    samples onto an observer-time grid, the Fourier integral is taken in source time.
+
+    Parameters
+    ----------
+    tau, y, v, a, observers, speed_of_sound, q, q_dot, force, force_dot
+        As in :func:`radiate`; ``tau`` must be uniform over one period and the motion periodic in the
+        observers' frame (observers moving with the hub).
+    period : float
+        P [s].
+    n_harmonics : int
+        Harmonics h = 0..n_harmonics of the folded period P / ``fold`` returned.
+    fold : int
+        Number of copies of the sources spaced P / fold apart in time that are summed (the blade-symmetry
+        shortcut: the sources of blade 0 with fold = N_b give the whole rotor's coefficients at the BPF
+        harmonics).
+    backend : {"auto", "numba", "numpy"}
+        "numba": cubic B-spline spreading onto a uniform grid and an FFT (relative error ~1e-5, tests);
+        "numpy": the same sums evaluated directly (the reference).
+    precision : {"single", "double"}
+        Arithmetic of the compiled kernel's samples (the spreading grid and the FFT are double precision
+        either way; module docstring, "Harmonics").
+
+    Returns
+    -------
+    coef : (n_obs, n_harmonics + 1) complex
+        c_h = (1/P) ∫_0^P p_fold(t) e^{−2πi fold h t / P} dt [Pa], p_fold(t) = Σ_{b<fold} p(t + bP/fold): the
+        bin-amplitude convention of an FFT of one revolution divided by its sample count (bin fold h).
+    mr_max : (n_obs,) largest relative Mach number M_r over all sources and source times
+    """
+    c = float(speed_of_sound)
+    tau = np.ascontiguousarray(tau, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
+    v = np.ascontiguousarray(v, dtype=float)
+    a = np.ascontiguousarray(a, dtype=float)
+    xo = np.ascontiguousarray(observers.position, dtype=float)
+    vo = np.ascontiguousarray(observers.velocity, dtype=float)
+    n_h = int(n_harmonics)
+    fold = int(fold)
+    if n_h < 0 or fold < 1:
+        raise InputRangeError(f"radiate_harmonics: n_harmonics {n_harmonics!r}, fold {fold!r}; expected >= 0 and >= 1")
+    if np.any(np.einsum("oi,oi->o", vo, vo) >= c * c):
+        raise InputRangeError("observer velocity: supersonic or sonic; expected |V| < speed of sound")
+    mach = np.sqrt(np.einsum("pki,pki->pk", v, v)).max() / c if v.size else 0.0
+    if mach >= 1.0:
+        raise InputRangeError(
+            f"source Mach number: {mach:.3f} >= 1; the Formulation 1A evaluation supports subsonic "
+            "sources only (relative Mach number M_r < 1)"
+        )
+    if backend == "auto":
+        backend = "numba" if HAVE_NUMBA else "numpy"
+    if backend == "numba" and not HAVE_NUMBA:
+        raise InputRangeError("backend: 'numba' requested but numba is not installed (extra 'fast')")
+    if backend not in ("numba", "numpy"):
+        raise InputRangeError(f"backend: {backend!r}; expected 'auto', 'numba' or 'numpy'")
+    n_k = tau.size
+    scale_t = 2.0 * np.pi * fold / float(period)  # phase θ = scale_t t of the folded period's first harmonic
+    if backend == "numpy":
+        coef, mr_max = _harmonics_numpy(
+            tau, y, v, a,
+            None if q is None else np.asarray(q, float), None if q is None else np.asarray(q_dot, float),
+            None if force is None else np.asarray(force, float),
+            None if force is None else np.asarray(force_dot, float), xo, vo, c, scale_t, n_h,
+        )  # fmt: skip
+    else:
+        # grid: a multiple of the samples per folded period L = n_tau / fold (when the sample phases are
+        # uniform the trapezoidal sums are L-periodic in h, and the spline's aliases h + n n_grid then fall
+        # on h itself instead of on another, maybe much louder, harmonic) with >= 12 points per harmonic
+        per = n_k // fold if n_k % fold == 0 else n_k
+        n_grid = per * max(1, math.ceil(_GRID_PER_HARMONIC * (n_h + 1) / per))
+        grid = np.zeros((xo.shape[0], n_grid + 3))
+        mr_max = np.full(xo.shape[0], -np.inf)
+        if precision not in ("single", "double"):
+            raise InputRangeError(f"precision: {precision!r}; expected 'single' or 'double'")
+        geo, thk, ld = _pack(c, v, a, y, q, q_dot, force, force_dot)
+        dtype, kernel = (np.float32, _harm_kernel32) if precision == "single" else (np.float64, _harm_kernel)
+        for src in (thk, ld):
+            if src is None:
+                continue
+            mr = np.empty(xo.shape[0])
+            kernel(tau.astype(dtype), geo.astype(dtype), src.astype(dtype), src is ld, xo.astype(dtype),
+                   vo.astype(dtype), dtype(c), fold * n_grid / float(period), grid, mr)  # fmt: skip
+            mr_max = np.maximum(mr_max, mr)
+        grid[:, :3] += grid[:, n_grid:]
+        # stencil point j - 1 is stored at j: row index i holds grid point i - 1, a phase shift of one step
+        h = np.arange(n_h + 1)
+        shift = np.exp(2j * np.pi * h / n_grid)
+        coef = np.fft.rfft(grid[:, :n_grid], axis=-1)[:, : n_h + 1] * shift / np.sinc(h / n_grid) ** 4
+    coef *= fold / n_k
+    bad = np.nonzero(mr_max >= 1.0)[0]
+    if bad.size:
+        o = int(bad[0])
+        raise InputRangeError(
+            f"relative Mach number: M_r = {mr_max[o]:.3f} >= 1 for observer {o} at {xo[o]} m; "
+            "expected subsonic sources (M_r < 1): Formulation 1A is singular at M_r = 1"
+        )
+    return coef, mr_max

@@ -32,6 +32,16 @@ Surface: a symmetric NACA 4-digit section scaled to the blade's thickness ratio 
 approximation) on every spanwise edge station, connected by quadrilateral panels, closed by root and tip
 caps. Panel vector areas are computed as ½ d1 × d2 (diagonals), which is exact for a non-planar
 quadrilateral, so the vector areas of the closed surface sum to zero to round-off.
+
+Surface quadrature (:func:`surface_quadrature`, the table point's thickness source): the same surface
+integrated by a tensor Gauss-Legendre rule instead of flat panels. Chordwise each side is parametrised by
+the angle φ of the cosine spacing, x = (1 − cos φ)/2, in which the section is analytic (√x = sin(φ/2), so
+the leading-edge square root of the NACA thickness becomes a polynomial); spanwise by the radius. The
+vector area of a node is (∂X/∂φ × ∂X/∂r) w_φ w_r (the exact surface element, derived here). The caps are
+Gauss lines along the chord (area 2 h c² dx). The rule converges spectrally where the flat panels (the
+midpoint rule on the cosine-spaced chord) converge at second order: 8 chordwise x 8 spanwise nodes (144
+sources per blade with the caps) put the thickness source within 0.002 dB in OASPL of the converged
+surface integral (tests/test_acoustics_rotor.py), 14 strips x 10 panels (300) were 0.2 dB off.
 """
 
 from __future__ import annotations
@@ -57,6 +67,7 @@ __all__ = [
     "naca4_half_thickness",
     "rotation_chain",
     "surface_panels",
+    "surface_quadrature",
     "thickness_panels",
 ]
 
@@ -510,7 +521,97 @@ def surface_panels(blade: Blade, n_chord: int = 12):
     return cen, area, strip, np.zeros(cen.shape[0])
 
 
-def thickness_panels(rotor: Rotor, n_tau: int, n_chord: int = 12, blades=None) -> SourcePoints:
+def _naca_coefficients():
+    """NACA 4-digit half thickness / (5 t) as a polynomial in s = √x (closed trailing edge): Σ a_k s^k."""
+    a = np.zeros(9)
+    a[[1, 2, 4, 6, 8]] = 0.2969, -0.1260, -0.3516, 0.2843, -0.1036
+    return a
+
+
+def surface_quadrature(blade: Blade, n_chord: int = 8, n_span: int = 8):
+    """Gauss-Legendre nodes and vector areas of the closed blade surface, in the blade frame, before twist.
+
+    The same surface as :func:`surface_panels` (NACA 4-digit sections, the blade's chord, thickness ratio
+    and twist interpolated linearly between its edges, root and tip caps), integrated by a tensor
+    Gauss-Legendre rule (module docstring): ``n_chord`` nodes per side in the cosine-spacing angle,
+    ``n_span`` nodes over [root, tip], ``n_chord`` nodes on each cap.
+
+    Returns
+    -------
+    nodes : (n_nodes, 3) [m], n_nodes = 2 n_chord n_span + 2 n_chord (twist already applied)
+    areas : (n_nodes, 3) vector areas n dS (outward) [m^2]; they sum to zero to the rule's accuracy
+    strip : (n_nodes,) spanwise node index (−1 root cap, n_span tip cap)
+    twist : (n_nodes,) zeros (the twist has been applied)
+    """
+    n_chord, n_span = int(n_chord), int(n_span)
+    if n_chord < 2 or n_span < 2:
+        raise InputRangeError(f"surface quadrature: {n_chord} chordwise x {n_span} spanwise nodes; expected at "
+                              "least 2 x 2")  # fmt: skip
+    re_ = blade.r_edges
+    root, tip = float(re_[0]), float(re_[-1])
+    xg, wg = np.polynomial.legendre.leggauss(n_span)
+    r = 0.5 * (root + tip) + 0.5 * (tip - root) * xg
+    wr = 0.5 * (tip - root) * wg
+    pg, wpg = np.polynomial.legendre.leggauss(n_chord)
+    phi = 0.25 * np.pi * (pg + 1.0)  # half-angle phi/2 in [0, pi/2]: s = sin(phi/2)
+    wphi = 0.25 * np.pi * wpg  # weights in phi/2
+    a = _naca_coefficients()
+    da = a[1:] * np.arange(1, 9)
+    s_ = np.sin(phi)
+    hh = np.polyval(a[::-1], s_)  # h / (5 t)
+    dh = np.polyval(da[::-1], s_) * np.cos(phi)  # d(h / 5t) / d(phi/2)
+    x = s_ * s_
+    dx = 2.0 * s_ * np.cos(phi)  # dx / d(phi/2)
+
+    def edge_values(name, rr):
+        v = getattr(blade, name)
+        i = np.clip(np.searchsorted(re_, rr, side="right") - 1, 0, re_.size - 2)
+        slope = (v[i + 1] - v[i]) / (re_[i + 1] - re_[i])
+        return v[i] + slope * (rr - re_[i]), slope
+
+    pa = blade.pitch_axis
+    nodes, areas, strips = [], [], []
+    c, dc = edge_values("chord", r)
+    tw, dtw = edge_values("twist", r)
+    t, dt = edge_values("thickness_ratio", r)
+    ct, st = np.cos(tw)[:, None], np.sin(tw)[:, None]
+    for sign in (1.0, -1.0):
+        yb = (pa - x)[None, :] * c[:, None]
+        zz = sign * 5.0 * t[:, None] * hh[None, :] * c[:, None]
+        dyb_r = (pa - x)[None, :] * dc[:, None]
+        dzz_r = sign * 5.0 * hh[None, :] * (dt * c + t * dc)[:, None]
+        dyb_p = -dx[None, :] * c[:, None]
+        dzz_p = sign * 5.0 * t[:, None] * dh[None, :] * c[:, None]
+        pos = np.stack(np.broadcast_arrays(r[:, None], ct * yb - st * zz, st * yb + ct * zz), -1)
+        d_r = np.stack(np.broadcast_arrays(np.ones((n_span, 1)),
+                                           -st * dtw[:, None] * yb + ct * dyb_r - ct * dtw[:, None] * zz - st * dzz_r,
+                                           ct * dtw[:, None] * yb + st * dyb_r - st * dtw[:, None] * zz + ct * dzz_r),
+                       -1)  # fmt: skip
+        d_p = np.stack(np.broadcast_arrays(np.zeros((n_span, n_chord)), ct * dyb_p - st * dzz_p,
+                                           st * dyb_p + ct * dzz_p), -1)  # fmt: skip
+        n = np.cross(d_p, d_r) * (wr[:, None] * wphi[None, :])[..., None]
+        if sign * np.sum(n[..., 2]) < 0:  # outward: +z on the upper side, -z on the lower
+            n = -n
+        nodes.append(pos.reshape(-1, 3))
+        areas.append(n.reshape(-1, 3))
+        strips.append(np.repeat(np.arange(n_span), n_chord))
+    for rr, sgn, idx in ((root, -1.0, -1), (tip, 1.0, n_span)):
+        (cc,), _ = edge_values("chord", np.array([rr]))
+        (tt,), _ = edge_values("thickness_ratio", np.array([rr]))
+        (ww,), _ = edge_values("twist", np.array([rr]))
+        yb = (pa - x) * cc
+        pos = np.stack([np.full(n_chord, rr), np.cos(ww) * yb, np.sin(ww) * yb], -1)
+        n = np.zeros((n_chord, 3))
+        n[:, 0] = sgn * 2.0 * 5.0 * tt * hh * cc * cc * dx * wphi
+        nodes.append(pos)
+        areas.append(n)
+        strips.append(np.full(n_chord, idx))
+    cen = np.concatenate(nodes)
+    return cen, np.concatenate(areas), np.concatenate(strips), np.zeros(cen.shape[0])
+
+
+def thickness_panels(rotor: Rotor, n_tau: int, n_chord: int = 12, blades=None, quadrature: str = "panels",
+                     n_span: int | None = None) -> SourcePoints:  # fmt: skip
     """Kinematics of the surface panels over one revolution (thickness-noise sources).
 
     Parameters
@@ -519,12 +620,21 @@ def thickness_panels(rotor: Rotor, n_tau: int, n_chord: int = 12, blades=None) -
     n_tau : int
         Source-time samples per revolution.
     n_chord : int
-        Chordwise panels per side.
+        Chordwise panels (or Gauss nodes) per side.
     blades : sequence of int, optional
         Blade indices to include (default all).
+    quadrature : {"panels", "gauss"}
+        Flat panels on the blade's strips (:func:`surface_panels`) or the Gauss-Legendre surface rule
+        (:func:`surface_quadrature`, with ``n_span`` spanwise nodes, default the blade's strip count).
     """
     blades = list(range(rotor.n_blades)) if blades is None else list(blades)
-    cen, area, strip, tw = surface_panels(rotor.blade, n_chord)
+    if quadrature == "gauss":
+        cen, area, strip, tw = surface_quadrature(rotor.blade, n_chord,
+                                                  rotor.blade.n_span if n_span is None else n_span)
+    elif quadrature == "panels":
+        cen, area, strip, tw = surface_panels(rotor.blade, n_chord)
+    else:
+        raise InputRangeError(f"thickness quadrature: {quadrature!r}; expected 'panels' or 'gauss'")
     tau, y, v, a, ar, ard = _move(rotor, cen, area, tw, int(n_tau), blades)
     return SourcePoints(tau, y, v, a, ar, ard, np.ones(cen.shape[0]), strip, rotor.period)
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tablegen.acoustics.fwh import radiate
+from tablegen.acoustics.fwh import radiate, radiate_harmonics
 from tablegen.acoustics.geometry import (
     Rotor,
     SourcePoints,
@@ -51,6 +51,7 @@ __all__ = [
     "PressureHistory",
     "SectionLoadSet",
     "loading_noise",
+    "rotor_harmonics",
     "rotor_noise",
     "strip_loads",
     "thickness_noise",
@@ -402,8 +403,8 @@ class _SourceSet:
         return lo, hi
 
 
-def _thickness_set(rotor, medium, n_tau, n_chord, blades):
-    sp: SourcePoints = thickness_panels(rotor, n_tau, n_chord, blades)
+def _thickness_set(rotor, medium, n_tau, n_chord, blades, quadrature="panels", n_span=None):
+    sp: SourcePoints = thickness_panels(rotor, n_tau, n_chord, blades, quadrature, n_span)
     nb, npn = sp.y.shape[:2]
     rho = medium.density
     q = rho * np.einsum("bpti,bpti->bpt", sp.v, sp.area)
@@ -754,6 +755,8 @@ def rotor_noise(
     backend: str = "auto",
     t_start=None,
     duration: float | None = None,
+    thickness_quadrature: str = "panels",
+    n_span_thickness: int | None = None,
 ) -> NoiseResult:
     """Thickness and loading noise of a rotor on a common observer-time grid.
 
@@ -775,6 +778,8 @@ def rotor_noise(
         Chordwise thickness panels per side; chordwise loading points (1 = compact).
     t_start, duration
         Record start [s] (scalar or per observer) and length [s], as in :func:`thickness_noise`.
+    thickness_quadrature, n_span_thickness
+        As in :func:`rotor_harmonics` (default: flat panels on the blade's strips).
     Other parameters as in :func:`thickness_noise` / :func:`loading_noise`.
 
     Returns
@@ -801,7 +806,8 @@ def rotor_noise(
     shortcuts = {}
     if thickness:
         blades, sc = _blades_to_compute(rotor, periodic, n_t_eff, True)
-        sets["thickness"] = _thickness_set(rotor, medium, n_tau, n_chord, blades)
+        sets["thickness"] = _thickness_set(rotor, medium, n_tau, n_chord, blades, thickness_quadrature,
+                                           n_span_thickness)
         shortcuts["thickness"] = sc
     for label, spec in load_dict.items():
         blades, sc = _blades_to_compute(rotor, periodic, n_t_eff, spec.array.shape[0] == 1)
@@ -830,3 +836,86 @@ def rotor_noise(
             shortcuts[label],
         )  # fmt: skip
     return result
+
+
+def rotor_harmonics(
+    rotor: Rotor,
+    observers: Observers,
+    loads=None,
+    *,
+    thickness: bool = True,
+    medium: Medium = Medium(),
+    n_bins: int,
+    n_tau: int | dict = 256,
+    n_chord: int = 12,
+    n_chord_loading: int = 1,
+    load_derivative: str = "spectral",
+    backend: str = "auto",
+    thickness_quadrature: str = "panels",
+    n_span_thickness: int | None = None,
+) -> dict:
+    """Complex harmonic amplitudes of each source at observers moving with the hub (frequency domain).
+
+    The same sources and Formulation 1A terms as :func:`rotor_noise` for observers moving with the hub,
+    evaluated by :func:`tablegen.acoustics.fwh.radiate_harmonics`: the Fourier integral of one revolution
+    is taken in source time, so there is no observer-time grid and no interpolation onto it.
+
+    Parameters
+    ----------
+    rotor, observers, loads, thickness, medium, n_chord, n_chord_loading, load_derivative, backend
+        As in :func:`rotor_noise`; every observer must move with the hub (no ground image).
+    n_bins : int
+        Revolution harmonics m = 0..n_bins returned (bin m at m / P; BPF harmonic h is bin h N_b).
+    n_tau : int or dict
+        Source samples per revolution, or {label: n_tau} per source ("thickness" and the load labels).
+    thickness_quadrature, n_span_thickness
+        "panels": flat panels on the blade's strips; "gauss": the Gauss-Legendre surface rule with
+        ``n_chord`` chordwise nodes per side and ``n_span_thickness`` spanwise nodes
+        (:func:`tablegen.acoustics.geometry.surface_quadrature`).
+
+    Returns
+    -------
+    dict {label: (n_obs, n_bins + 1) complex}
+        c_m = (1/P) ∫_0^P p(t) e^{−2πi m t/P} dt [Pa] (= X_m / N of an N-sample FFT of one revolution).
+        With blade-independent loads (blade axis of length 1) only blade 0 is radiated and the bins that
+        are not BPF multiples are exactly 0 (identical blades).
+    """
+    if not isinstance(observers, Observers) or not _periodic_mode(rotor, observers):
+        raise InputRangeError("rotor_harmonics: observers must move with the hub (hub_observers); "
+                              "expected the periodic case")  # fmt: skip
+    if loads is None:
+        load_dict = {}
+    elif isinstance(loads, dict):
+        load_dict = dict(loads)
+    else:
+        load_dict = {"loading": loads}
+    load_dict = {k: _check_loads(v, rotor, f"loads[{k!r}]") for k, v in load_dict.items()}
+    if "thickness" in load_dict and thickness:
+        raise InputRangeError("loads: the label 'thickness' is reserved for the thickness source")
+    labels = (["thickness"] if thickness else []) + list(load_dict)
+    if not labels:
+        raise InputRangeError("rotor_harmonics: no source requested (thickness=False and no loads)")
+    counts = {k: int(n_tau[k] if isinstance(n_tau, dict) else n_tau) for k in labels}
+    for n in counts.values():
+        _prepare(rotor, observers, n, None, None)
+    n_bins = int(n_bins)
+    nb = rotor.n_blades
+    out = {}
+    for label in labels:
+        n = counts[label]
+        symmetric = label == "thickness" or load_dict[label].array.shape[0] == 1
+        blades = [0] if symmetric else list(range(nb))
+        if label == "thickness":
+            sset = _thickness_set(rotor, medium, n, n_chord, blades, thickness_quadrature, n_span_thickness)
+        else:
+            sset = _loading_set(rotor, load_dict[label], n, n_chord_loading, blades, load_derivative)
+        fold = nb if symmetric else 1
+        coef, _ = radiate_harmonics(
+            sset.tau, sset.y, sset.v, sset.a, observers, medium.speed_of_sound, q=sset.q, q_dot=sset.qd,
+            force=sset.f, force_dot=sset.fd, period=rotor.period, n_harmonics=n_bins // fold, fold=fold,
+            backend=backend,
+        )  # fmt: skip
+        amp = np.zeros((len(observers), n_bins + 1), dtype=complex)
+        amp[:, ::fold] = coef
+        out[label] = amp
+    return out

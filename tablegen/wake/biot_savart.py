@@ -198,6 +198,63 @@ def _get_numba_kernel():
     return _numba_kernel
 
 
+def _batched_py(p, seg, n_exp, out):
+    """Induced velocity of every batch (loop over batches and points, SIMD over segments).
+
+    ``seg`` is (B, 11, S): start (3), end (3), r0 = end - start (3), |r0|^2 r_c^2, Gamma / 4 pi, contiguous
+    over the segments; ``n_exp`` 1 (Scully) or 2 (Bagai-Leishman). Same formulas as the scalar kernel,
+    rewritten with one division per pair: (r0.r1/|r1| - r0.r2/|r2|) / den = (r0.r1 |r2| - r0.r2 |r1|) /
+    (|r1| |r2| den); the sum over segments is reassociated (SIMD), which changes it at round-off only.
+    """
+    n_b, n_p = p.shape[0], p.shape[1]
+    n_s = seg.shape[2]
+    for b in range(n_b):
+        sg = seg[b]
+        for i in range(n_p):
+            px = p[b, i, 0]
+            py = p[b, i, 1]
+            pz = p[b, i, 2]
+            vx = 0.0
+            vy = 0.0
+            vz = 0.0
+            for j in range(n_s):
+                r1x = px - sg[0, j]
+                r1y = py - sg[1, j]
+                r1z = pz - sg[2, j]
+                r2x = px - sg[3, j]
+                r2y = py - sg[4, j]
+                r2z = pz - sg[5, j]
+                cx = r1y * r2z - r1z * r2y
+                cy = r1z * r2x - r1x * r2z
+                cz = r1x * r2y - r1y * r2x
+                c2 = cx * cx + cy * cy + cz * cz
+                n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
+                n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
+                n1 = n1 if n1 > 1e-300 else 1e-300
+                n2 = n2 if n2 > 1e-300 else 1e-300
+                num = (sg[6, j] * r1x + sg[7, j] * r1y + sg[8, j] * r1z) * n2 \
+                    - (sg[6, j] * r2x + sg[7, j] * r2y + sg[8, j] * r2z) * n1
+                core2 = sg[9, j]
+                den = core2 + c2 if n_exp == 1 else math.sqrt(core2 * core2 + c2 * c2)
+                f = sg[10, j] * num / (n1 * n2 * den) if den > 0.0 else 0.0
+                vx += f * cx
+                vy += f * cy
+                vz += f * cz
+            out[b, i, 0] = vx
+            out[b, i, 1] = vy
+            out[b, i, 2] = vz
+
+
+_batched = None
+
+
+def _get_batched_kernel():
+    global _batched
+    if _batched is None and _numba is not None:
+        _batched = _numba.njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})(_batched_py)
+    return _batched
+
+
 def numba_available() -> bool:
     """True when the compiled kernel (extra ``fast``) can be used."""
     return _numba is not None
@@ -320,6 +377,21 @@ def vatistas_segments_batched(points, starts, ends, gamma, core_radius, vatistas
         )
     g = np.broadcast_to(np.asarray(gamma, dtype=float), starts.shape[:-1])
     rc = np.broadcast_to(np.asarray(core_radius, dtype=float), starts.shape[:-1])
+    n = float(vatistas_n)
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputRangeError(f"biot_savart: backend = {backend!r}: expected 'auto', 'numpy' or 'numba'")
+    if _numba is not None and backend != "numpy" and n in (1.0, 2.0):
+        # one compiled call for every batch (checks as in vatistas_segments, once)
+        _check(points, starts, ends, g, rc, n)
+        seg = np.empty((starts.shape[0], 11, starts.shape[1]))
+        seg[:, 0:3] = np.moveaxis(starts, 2, 1)
+        seg[:, 3:6] = np.moveaxis(ends, 2, 1)
+        seg[:, 6:9] = seg[:, 3:6] - seg[:, 0:3]
+        seg[:, 9] = np.einsum("bks,bks->bs", seg[:, 6:9], seg[:, 6:9]) * rc * rc
+        seg[:, 10] = g / _FOUR_PI
+        out = np.empty(points.shape)
+        _get_batched_kernel()(np.ascontiguousarray(points), seg, int(n), out)
+        return out
     out = np.empty(points.shape)
     for b in range(points.shape[0]):
         out[b] = vatistas_segments(points[b], starts[b], ends[b], g[b], rc[b], vatistas_n, backend)

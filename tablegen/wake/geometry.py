@@ -155,9 +155,11 @@ def quasi_steady_wake(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius, ske
         skew_e = beddoes_skew_factor(mu, lambda_i0 - mu_tan)
     e = np.asarray(skew_e, dtype=float)
     c = np.cos(phi)
-    s3 = np.abs(np.sin(phi)) ** 3
+    sn = np.sin(phi)
+    s3 = np.abs(sn)
+    s3 = s3 * s3 * s3
     x = radius * (c + mu * age)
-    y = radius * np.sin(phi)
+    y = radius * sn
     if np.all(mu > 0):
         psi_u = np.maximum(0.0, -2.0 * c / np.where(mu > 0, mu, 1.0))
     else:

@@ -218,7 +218,7 @@ class WakeReport:
     interactions: list
 
 
-def wake_report(condition, options=None, x_min=0.5, dpsi=None):
+def wake_report(condition, options=None, x_min=0.5, dpsi=None, *, filaments=None):
     """Crossings, interaction traces and miss distance of a table point (quasi-steady wake).
 
     Parameters
@@ -230,6 +230,9 @@ def wake_report(condition, options=None, x_min=0.5, dpsi=None):
         Inner end of the span considered [-].
     dpsi : float, optional
         Azimuth step [rad]; default ``options.dpsi``.
+    filaments : tuple, optional
+        ``wake_filaments`` of the same condition and options at these azimuths, if already computed (the
+        table point shares them with its high-frequency loads).
     """
     from tablegen.wake.loads import WakeOptions, wake_filaments
 
@@ -237,7 +240,9 @@ def wake_report(condition, options=None, x_min=0.5, dpsi=None):
     step = options.dpsi if dpsi is None else dpsi
     check_wake_resolution(options.turns, step, options.wake_dpsi)
     psi = np.arange(round(2 * math.pi / step)) * step
-    nodes, gamma, age = wake_filaments(condition, psi, options)
+    if filaments is None or filaments[0].shape[0] != psi.size:
+        filaments = wake_filaments(condition, psi, options)
+    nodes, gamma, age = filaments
     c = blade_wake_crossings(psi, nodes, gamma, age, condition.rotor.radius, float(condition.a0), x_min=x_min)
     inter = group_interactions(c, step)
     if c.psi.size:

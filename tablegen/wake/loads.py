@@ -321,7 +321,13 @@ def indicial_section_loads(qs, rotor, rho, dt, options: WakeOptions, *, periodic
     return k * qs.u_t * xi_e, qs.drag + k * qs.u_p * (xi_e - xi), xi_e
 
 
-def high_frequency_loads(condition, x=None, options: WakeOptions | None = None) -> HighFrequencyLoads:
+def azimuths(options: WakeOptions) -> np.ndarray:
+    """Blade azimuths of one revolution of the high-frequency loads, psi_k = k dpsi [rad]."""
+    return np.arange(options.n_psi) * options.dpsi
+
+
+def high_frequency_loads(condition, x=None, options: WakeOptions | None = None, *,
+                         filaments=None) -> HighFrequencyLoads:  # fmt: skip
     """High-frequency (BVI-resolving) strip loads of one revolution of a table point, seed §3.3.
 
     Steps (seed Fig. 3.13 and 3.15, quasi-steady wake of §3.3.4):
@@ -349,6 +355,9 @@ def high_frequency_loads(condition, x=None, options: WakeOptions | None = None) 
         Span stations r/R [-] (e.g. the acoustic blade's strip centres ``blade.r / R``); default
         :func:`default_stations` (24 strips).
     options : WakeOptions, optional
+    filaments : tuple, optional
+        ``wake_filaments(condition, azimuths(options), options)`` if already computed (the table point
+        shares them with the miss distance, :func:`tablegen.wake.interactions.wake_report`).
 
     Returns
     -------
@@ -362,8 +371,12 @@ def high_frequency_loads(condition, x=None, options: WakeOptions | None = None) 
     if x.ndim != 1 or x.size < 1 or np.any(x <= 0) or np.any(x > 1) or not np.all(np.isfinite(x)):
         raise InputRangeError(f"x: {x}; expected a 1-D array of span stations r/R in (0, 1]")
     n_psi = options.n_psi
-    psi = np.arange(n_psi) * options.dpsi
-    nodes, gamma_nodes, _ = wake_filaments(condition, psi, options)
+    psi = azimuths(options)
+    if filaments is None:
+        filaments = wake_filaments(condition, psi, options)
+    nodes, gamma_nodes, _ = filaments
+    if nodes.shape[0] != n_psi:
+        raise InputRangeError(f"filaments: {nodes.shape[0]} azimuths; expected the {n_psi} of the wake options")
     starts, ends, seg_gamma = filament_segments(nodes, gamma_nodes)
     nseg = starts.shape[1] * starts.shape[2]
     starts = starts.reshape(n_psi, nseg, 3)
@@ -399,7 +412,7 @@ def _tip_gamma_table(condition):
     return tip_vortex_strength(condition, np.linspace(0.0, 2.0 * math.pi, 1441))[0]
 
 
-def bvi_acoustic_loads(condition, rotor, options: WakeOptions | None = None, source: str = "bvi"):
+def bvi_acoustic_loads(condition, rotor, options: WakeOptions | None = None, source: str = "bvi", *, filaments=None):
     """The "bvi" strip-load history of a table point in the acoustics' layout (docs/acoustics.md).
 
     Computes :func:`high_frequency_loads` at the strip centres of the acoustic blade and returns the
@@ -418,7 +431,9 @@ def bvi_acoustic_loads(condition, rotor, options: WakeOptions | None = None, sou
         The filtered difference to the low-frequency loads (default, docs/wake.md "The bvi source"), the
         low-frequency loads + "bvi" (to replace the "loading" source) or the raw wake loads (see
         :meth:`HighFrequencyLoads.acoustic_loads`).
+    filaments : tuple, optional
+        Precomputed filaments, as in :func:`high_frequency_loads`.
     """
-    hf = high_frequency_loads(condition, x=rotor.blade.r / rotor.radius, options=options)
+    hf = high_frequency_loads(condition, x=rotor.blade.r / rotor.radius, options=options, filaments=filaments)
     lift, drag = hf.acoustic_loads(source)
     return acoustic_strip_loads(lift, drag)
