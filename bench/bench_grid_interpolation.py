@@ -19,8 +19,28 @@ within 30 dB of that point's sphere maximum of the metric ("loud", the direction
 over all directions; where the largest occurs (state, kind of half-way point, direction). Limits of the
 issue: 1.5 dB in BVISPL, 1 dB in OASPL (loud directions). Last line: one JSON object.
 
+``--random N --seed S``: the check of the issue at random states and random directions instead. N states
+drawn uniformly over mu 0.05-0.40 (``--mu-range``), alpha_TPP -15..+15 deg, C_T 0.6-1.6 x nominal, each
+with ``--directions`` random directions uniform over the sphere (so the interpolation between the sphere's
+5 deg directions counts too). Each state is computed directly (``table_point`` at those directions, its own
+thickness noise), and the grid's 8 corner points of its cell are computed at the sphere nodes the
+directions need (every direction is computed on its own, so these are the levels the built table holds
+there; the thickness noise once per (mu, alpha_TPP) column at the column's middle C_T, reused, as the build
+does). The table's value is then formed as the reader forms it (``tablegen.table``: each level floored at
+0 dB, trilinear in (mu, alpha_TPP, C_T) and bilinear in azimuth / elevation, in dB; checked against the
+reader on a built table to 1e-13 dB). ``--prototype cr,pchip`` also reports a cubic interpolant along mu
+(4 mu nodes, linear in the others; ``cr`` Catmull-Rom, ``pchip`` monotone), and ``--prototype shear`` the
+ridge-aligned grid (``SHEAR_*`` below: alpha_TPP tabulated as the offset from the zero-inflow angle of
+each (mu, C_T), thickness once per (mu, offset) column): prototypes, not what the reader does. Loud
+directions are those whose direct level is at least 80 dB (BVISPL) or 85 dB (OASPL) at r_ref. The last
+line is one JSON object with ``bvispl_p99_db``, ``bvispl_max_db``, ``oaspl_p99_db``, ``oaspl_max_db``,
+``n_loud`` (loud direction-states of either metric), ``n_loud_bvispl``, ``n_loud_oaspl``, the worst cases
+and ``prototypes``.
+
     .venv/bin/python bench/bench_grid_interpolation.py [--grid default] [--sphere-step 5] [--regions a,b]
         [--workers 2] [--list]
+    .venv/bin/python bench/bench_grid_interpolation.py --random 200 --seed 1 [--grid F] [--directions 32]
+        [--prototype cr,pchip,shear] [--mu-range 0,0.05]
 """
 
 from __future__ import annotations
@@ -137,6 +157,302 @@ def _direct(task):
     return key, lv, res.state.reason, time.perf_counter() - t0, time.process_time() - c0
 
 
+# ----------------------------------------------------------------------------------- --random N --seed S
+RANDOM_MU = (0.05, 0.40)
+RANDOM_ALPHA_DEG = (-15.0, 15.0)
+RANDOM_CT_OVER_NOMINAL = (0.6, 1.6)
+LOUD_ABS = {"bvispl_db": 80.0, "oaspl_db": 85.0}  # loud: direct level at r_ref at least this [dB]
+
+
+def _axis_weights(ax: np.ndarray, x: float, kind: str = "linear") -> list[tuple[int, float]]:
+    """(node index, weight) of one axis: the reader's clamped linear weights, or a cubic prototype (4 nodes).
+
+    ``cr``: cubic Hermite with three-point non-uniform slopes (Catmull-Rom), linear in the data; ``pchip`` is
+    data-dependent and handled by :func:`_interp_axis0`, its nodes are those of ``cr``.
+    """
+    n = ax.size
+    x = min(max(x, float(ax[0])), float(ax[-1]))
+    if n == 1:
+        return [(0, 1.0)]
+    i = min(max(int(np.searchsorted(ax, x, side="right")) - 1, 0), n - 2)
+    t = (x - ax[i]) / (ax[i + 1] - ax[i])
+    if kind == "linear":
+        return [(i, 1.0 - t), (i + 1, t)]
+    lo, hi = max(i - 1, 0), min(i + 2, n - 1)
+    idx = list(range(lo, hi + 1))
+    w = np.zeros(len(idx))
+    for col in range(len(idx)):  # weights = the interpolant applied to unit data
+        y = np.zeros(len(idx))
+        y[col] = 1.0
+        w[col] = _hermite(ax[lo:hi + 1], y, x, "cr")
+    return list(zip(idx, w.tolist(), strict=True))
+
+
+def _hermite(x: np.ndarray, y: np.ndarray, xq: float, kind: str) -> np.ndarray:
+    """Cubic Hermite through nodes x (2-4 of them), y (n, ...), at xq, slopes three-point (cr) or pchip."""
+    if x.size == 2:
+        t = (xq - x[0]) / (x[1] - x[0])
+        return y[0] + t * (y[1] - y[0])
+    h = np.diff(x)
+    sh = (-1,) + (1,) * (y.ndim - 1)
+    d = np.diff(y, axis=0) / h.reshape(sh)
+    m = np.empty_like(y, dtype=float)
+    if kind == "cr":
+        hl, hr = h[:-1].reshape(sh), h[1:].reshape(sh)
+        m[1:-1] = (hr * d[:-1] + hl * d[1:]) / (hl + hr)
+        m[0], m[-1] = d[0], d[-1]
+    else:
+        from scipy.interpolate import PchipInterpolator
+
+        m = PchipInterpolator(x, y, axis=0).derivative()(x)
+    i = min(max(int(np.searchsorted(x, xq, side="right")) - 1, 0), x.size - 2)
+    hh = x[i + 1] - x[i]
+    t = (xq - x[i]) / hh
+    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+    return h00 * y[i] + h10 * hh * m[i] + h01 * y[i + 1] + h11 * hh * m[i + 1]
+
+
+def _sphere_weights(az: np.ndarray, el: np.ndarray, step_deg: float):
+    """The reader's bilinear sphere weights (tablegen.table.Table.directions): (n, 4) node (i_az, i_el) pairs
+    and weights; azimuth periodic, elevation nodes -90..90 deg."""
+    step = math.radians(step_deg)
+    n_az, n_el = round(360.0 / step_deg), round(180.0 / step_deg) + 1
+    a = np.mod(az, 2 * math.pi)
+    ia = np.clip(np.floor(a / step).astype(int), 0, n_az - 1)
+    ta = np.clip(a / step - ia, 0.0, 1.0)
+    ia1 = np.where(ia + 1 == n_az, 0, ia + 1)
+    e = np.clip(el, -0.5 * math.pi, 0.5 * math.pi) + 0.5 * math.pi
+    ie = np.clip(np.floor(e / step).astype(int), 0, n_el - 2)
+    te = np.clip(e / step - ie, 0.0, 1.0)
+    nodes = np.stack([np.stack([ia, ie], 1), np.stack([ia1, ie], 1), np.stack([ia, ie + 1], 1),
+                      np.stack([ia1, ie + 1], 1)], axis=1)  # fmt: skip
+    w = np.stack([(1 - ta) * (1 - te), ta * (1 - te), (1 - ta) * te, ta * te], axis=1)
+    return nodes, w, step
+
+
+# The ridge-aligned ("sheared") grid proposed for the default table (a reader change, prototyped here): the
+# second axis is the offset delta = alpha_TPP - s(mu, C_T) from the zero-inflow angle of momentum theory,
+# s = min(atan(C_T / (2 mu^2)), SHEAR_CAP_DEG), where the wake stays in the rotor plane and the BVI is strongest;
+# a node (mu_i, delta_j, C_T_k) is the point at alpha_TPP = s(mu_i, C_T_k) + delta_j. The reader interpolates
+# trilinearly in (mu, delta, C_T) at the state's own delta, so the BVI ridge is followed along mu and C_T.
+SHEAR_CAP_DEG = 12.0
+SHEAR_MU = (0.0, 0.025, 0.05, 0.06, 0.07, 0.08, *np.round(np.arange(0.09, 0.2501, 0.005), 4).tolist(),
+            0.26, 0.27, 0.28, 0.29, 0.30, 0.325, 0.35, 0.375, 0.40)  # fmt: skip
+SHEAR_OFFSET_DEG = (-27.0, -22.0, -17.0, -13.0, -10.0, -8.0, -6.5, -5.5,
+                    *np.round(np.arange(-4.5, 1.51, 0.5), 2).tolist(),  # 0.5 deg over the BVI ridge
+                    2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5, 14.6)  # fmt: skip
+SHEAR_CT_OVER_NOMINAL = (0.6, 1.0, 1.6)
+
+
+def shear_deg(mu: float, ct_over_nominal: float, ct0: float) -> float:
+    """s(mu, C_T) [deg]: the zero-inflow TPP angle atan(C_T / (2 mu^2)), capped at SHEAR_CAP_DEG."""
+    if mu <= 0.0:
+        return SHEAR_CAP_DEG
+    return min(math.degrees(math.atan(ct_over_nominal * ct0 / (2.0 * mu * mu))), SHEAR_CAP_DEG)
+
+
+_RCTX: dict = {}
+
+
+def _rinit():
+    from tablegen.aircraft import load_aircraft
+
+    _RCTX["ac"] = load_aircraft()
+
+
+def _random_column(task):
+    """A grid column's corner points at the sphere nodes a state needs: thickness once at the column's middle
+    C_T, reused for its C_T points (as the build does)."""
+    from tablegen.point import Directions, table_point, thickness_field
+    from tablegen.rotor.tpp import tpp_condition
+
+    key, mu, alpha, cts, ct_mid, az, el, settings, rho, c = task
+    ac = _RCTX["ac"]
+    c0 = time.process_time()
+    d = Directions.of(az, el, settings.reference_radius_r * ac.rotor.radius)
+    try:
+        thick = thickness_field(ac, tpp_condition(ac, mu, alpha, ct_mid, rho), d, settings, c)
+    except Exception:  # a failed column: its points fail too (table_point says why)
+        thick = None
+    out = []
+    for ct in cts:
+        r = table_point(ac, mu, alpha, ct, rho=rho, speed_of_sound=c, settings=settings, directions=d,
+                        thickness=thick, catch=True)  # fmt: skip
+        out.append({m: np.asarray(getattr(r.levels["total"], m), float) for m in LOUD_ABS} if r.ok else None)
+    return key, out, time.process_time() - c0
+
+
+def _shear_column(task):
+    """A column (mu_i, delta_j) of the sheared grid: its C_T points lie at different alpha_TPP; the thickness
+    noise is computed once at the column's middle C_T and reused for all of them (what a build of this grid
+    would do: thickness depends on (mu, alpha_TPP), and alpha moves by a few degrees along the column)."""
+    from dataclasses import replace
+
+    from tablegen.point import Directions, table_point, thickness_field
+    from tablegen.rotor.tpp import tpp_condition
+
+    key, mu, alphas, cts, alpha_mid, ct_mid, az, el, settings, rho, c = task
+    ac = _RCTX["ac"]
+    c0 = time.process_time()
+    d = Directions.of(az, el, settings.reference_radius_r * ac.rotor.radius)
+    try:
+        thick = thickness_field(ac, tpp_condition(ac, mu, alpha_mid, ct_mid, rho), d, settings, c)
+    except Exception:
+        thick = None
+    out = []
+    for a, ct in zip(alphas, cts, strict=True):
+        th = None if thick is None else replace(thick, alpha_tpp=float(a))
+        r = table_point(ac, mu, a, ct, rho=rho, speed_of_sound=c, settings=settings, directions=d, thickness=th,
+                        catch=True)  # fmt: skip
+        out.append({m: np.asarray(getattr(r.levels["total"], m), float) for m in LOUD_ABS} if r.ok else None)
+    return key, out, time.process_time() - c0
+
+
+def _random_direct(task):
+    from tablegen.point import Directions, table_point
+
+    key, mu, alpha, ct, az, el, settings, rho, c = task
+    ac = _RCTX["ac"]
+    c0 = time.process_time()
+    d = Directions.of(az, el, settings.reference_radius_r * ac.rotor.radius)
+    r = table_point(ac, mu, alpha, ct, rho=rho, speed_of_sound=c, settings=settings, directions=d, catch=True)
+    lv = {m: np.asarray(getattr(r.levels["total"], m), float) for m in LOUD_ABS} if r.ok else None
+    return key, [lv], time.process_time() - c0
+
+
+def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes: tuple, step_deg: float,
+                 mu_range: tuple = RANDOM_MU) -> dict:
+    """The issue's check at random states and directions (module docstring); returns the JSON summary."""
+    from dataclasses import replace
+
+    settings = replace(grid.settings, sphere_step_deg=step_deg)
+    rng = np.random.default_rng(seed)
+    ct0 = grid.nominal_ct
+    mu_ax, al_ax, ct_ax = (np.asarray(a, float) for a in (grid.mu, grid.alpha_tpp, grid.ct))
+    ct_mid = float(ct_ax[(ct_ax.size - 1) // 2])
+    kinds = ("linear", *prototypes)
+    sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (SHEAR_MU, SHEAR_OFFSET_DEG, SHEAR_CT_OVER_NOMINAL))
+    sh_ct_mid = float(sh_ct[(sh_ct.size - 1) // 2])
+    states, tasks, plans = [], [], []
+    for s in range(n):
+        mu = float(rng.uniform(*mu_range))
+        al = math.radians(float(rng.uniform(*RANDOM_ALPHA_DEG)))
+        ct = float(rng.uniform(*RANDOM_CT_OVER_NOMINAL)) * ct0
+        az = rng.uniform(0.0, 2 * math.pi, n_dirs)
+        el = np.arcsin(rng.uniform(-1.0, 1.0, n_dirs))
+        nodes, w, _ = _sphere_weights(az, el, step_deg)
+        uniq, inv = np.unique(nodes.reshape(-1, 2), axis=0, return_inverse=True)
+        inv = inv.reshape(nodes.shape[:2])
+        naz, nel = np.radians(uniq[:, 0] * step_deg), np.radians(uniq[:, 1] * step_deg - 90.0)
+        mu_w = {k: _axis_weights(mu_ax, mu, "cr" if k != "linear" else "linear") for k in kinds if k != "shear"}
+        mus = sorted({i for k in mu_w for i, _ in mu_w[k]})
+        sh = None
+        if "shear" in kinds:
+            ctr = ct / ct0
+            delta = math.degrees(al) - shear_deg(mu, ctr, ct0)
+            sh = (_axis_weights(sh_mu, mu), _axis_weights(sh_d, delta), _axis_weights(sh_ct, ctr))
+            for i, _ in sh[0]:
+                for j, _ in sh[1]:
+                    m_i = float(sh_mu[i])
+                    alphas = [math.radians(shear_deg(m_i, float(sh_ct[k]), ct0) + sh_d[j]) for k, _ in sh[2]]
+                    a_mid = math.radians(shear_deg(m_i, sh_ct_mid, ct0) + sh_d[j])
+                    tasks.append(("scol", (("sh", s, i, j), m_i, alphas, [float(sh_ct[k]) * ct0 for k, _ in sh[2]],
+                                           a_mid, sh_ct_mid * ct0, naz, nel, settings, grid.density,
+                                           grid.speed_of_sound)))  # fmt: skip
+        al_w, ct_w = _axis_weights(al_ax, al), _axis_weights(ct_ax, ct)
+        for i in mus:
+            for j, _ in al_w:
+                tasks.append(("col", ((s, i, j), float(mu_ax[i]), float(al_ax[j]), [float(ct_ax[k]) for k, _ in ct_w],
+                                      ct_mid, naz, nel, settings, grid.density, grid.speed_of_sound)))  # fmt: skip
+        tasks.append(("direct", ((s,), mu, al, ct, az, el, settings, grid.density, grid.speed_of_sound)))
+        states.append((mu, al, ct))
+        plans.append((mu_w, al_w, ct_w, inv, w, mus, az, el, sh))
+    got, cpu = {}, 0.0
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_rinit) as ex:
+        fn = {"col": _random_column, "scol": _shear_column, "direct": _random_direct}
+        futs = [ex.submit(fn[kind], t) for kind, t in tasks]
+        for done, f in enumerate(as_completed(futs), 1):
+            key, out, c = f.result()
+            got[key] = out
+            cpu += c
+            if done % 200 == 0:
+                print(f"  {done} / {len(futs)} tasks, {time.perf_counter() - t0:.0f} s", flush=True)
+    errs = {k: {m: [] for m in LOUD_ABS} for k in kinds}
+    worst = {k: {m: (-1.0, None) for m in LOUD_ABS} for k in kinds}
+    n_failed, loud_any = 0, 0
+    for s, ((mu, al, ct), (mu_w, al_w, ct_w, inv, w, mus, az, el, sh)) in enumerate(zip(states, plans, strict=True)):
+        direct = got[(s,)][0]
+        corners = {(i, j, kk): got[(s, i, j)][q] for i in mus for j, _ in al_w for q, (kk, _) in enumerate(ct_w)}
+        if sh is not None:
+            corners.update({("sh", i, j, kk): got[("sh", s, i, j)][q] for i, _ in sh[0] for j, _ in sh[1]
+                            for q, (kk, _) in enumerate(sh[2])})  # fmt: skip
+        if direct is None or any(v is None for v in corners.values()):
+            n_failed += 1
+            continue
+        loud = {m: np.maximum(direct[m], LEVEL_FLOOR) >= LOUD_ABS[m] for m in LOUD_ABS}
+        loud_any += int(np.sum(loud["bvispl_db"] | loud["oaspl_db"]))
+        for m in LOUD_ABS:
+            truth = np.maximum(direct[m], LEVEL_FLOOR)
+            # at each needed sphere node: the corners, floored as the reader floors them
+            node = {key: np.maximum(v[m], LEVEL_FLOOR) for key, v in corners.items()}
+            # bilinear on the sphere first (linear: commutes with the state interpolation)
+            sph = {key: np.sum(v[inv] * w, axis=1) for key, v in node.items()}
+            for k in kinds:
+                if k == "shear":
+                    est = sum(wi * wj * wk * sph[("sh", i, j, kk)] for i, wi in sh[0] for j, wj in sh[1]
+                              for kk, wk in sh[2])  # fmt: skip
+                elif k == "pchip":
+                    arr = np.array([[[sph[(i, j, kk)] for kk, _ in ct_w] for j, _ in al_w] for i, _ in mu_w[k]])
+                    xs = mu_ax[[i for i, _ in mu_w[k]]]
+                    along = _hermite(xs, arr, min(max(mu, xs[0]), xs[-1]), "pchip")  # (n_al, n_ct, n_dir)
+                    est = sum(wj * wk * along[a, b] for a, (_, wj) in enumerate(al_w) for b, (_, wk) in enumerate(ct_w))
+                else:
+                    est = sum(wi * wj * wk * sph[(i, j, kk)] for i, wi in mu_w[k] for j, wj in al_w for kk, wk in ct_w)
+                e = np.abs(est - truth)
+                errs[k][m].append(e[loud[m]])
+                if loud[m].any():
+                    q = int(np.argmax(np.where(loud[m], e, -1.0)))
+                    cand = (float(e[q]), {"mu": round(mu, 4), "alpha_tpp_deg": round(math.degrees(al), 3),
+                                          "ct_over_nominal": round(ct / ct0, 4),
+                                          "azimuth_deg": round(math.degrees(float(az[q])), 1),
+                                          "elevation_deg": round(math.degrees(float(el[q])), 1),
+                                          "level_db": round(float(truth[q]), 1)})  # fmt: skip
+                    worst[k][m] = max(worst[k][m], cand, key=lambda x: x[0])
+    res = {"grid": grid.name, "grid_shape": list(grid.shape), "grid_points": grid.n_points, "states": n,
+           "mu_range": list(mu_range),
+           "seed": seed, "directions_per_state": n_dirs, "sphere_step_deg": step_deg,
+           "states_failed": n_failed, "loud_db": {SHORT[m]: v for m, v in LOUD_ABS.items()},
+           "points_computed": sum(len(v) for v in got.values()), "cpu_s": round(cpu, 1),
+           "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+    for k in kinds:
+        r = {}
+        for m in LOUD_ABS:
+            e = np.concatenate(errs[k][m]) if errs[k][m] else np.zeros(0)
+            s = SHORT[m]
+            r[f"{s}_p99_db"] = round(float(np.percentile(e, 99)), 3) if e.size else None
+            r[f"{s}_max_db"] = round(float(e.max()), 3) if e.size else None
+            r[f"n_loud_{s}"] = int(e.size)
+            r[f"{s}_worst"] = worst[k][m][1]
+        if k == "linear":
+            res.update(r)
+        else:
+            res.setdefault("prototypes", {})[k] = r
+    if "shear" in kinds:
+        res["prototypes"]["shear"]["grid"] = {
+            "mu": list(SHEAR_MU), "alpha_offset_deg": list(SHEAR_OFFSET_DEG),
+            "ct_over_nominal": list(SHEAR_CT_OVER_NOMINAL), "shear_cap_deg": SHEAR_CAP_DEG,
+            "points": len(SHEAR_MU) * len(SHEAR_OFFSET_DEG) * len(SHEAR_CT_OVER_NOMINAL)}  # fmt: skip
+    res["n_loud"] = loud_any
+    res["within_limits"] = bool(res["bvispl_p99_db"] is not None and res["bvispl_p99_db"] <= 1.5
+                                and res["bvispl_max_db"] <= 3.0 and res["oaspl_p99_db"] <= 1.0
+                                and res["oaspl_max_db"] <= 2.0)  # fmt: skip
+    return res
+
+
+LEVEL_FLOOR = 0.0  # tablegen.table.LEVEL_FLOOR_DB (checked at start)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default="default", help="grid file or shipped grid name (default: default)")
@@ -147,7 +463,19 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="processes of the build and of the direct points")
     ap.add_argument("--list", action="store_true", help="list the regions and their point counts, then exit")
     ap.add_argument("--points", action="store_true", help="print every half-way point's largest errors")
+    ap.add_argument("--random", type=int, default=None, metavar="N",
+                    help="the issue's check at N random states and random directions (module docstring)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of --random (default 0)")
+    ap.add_argument("--directions", type=int, default=32, help="random directions per state of --random")
+    ap.add_argument("--mu-range", default=None, metavar="LO,HI",
+                    help="mu range of --random (default 0.05,0.40; 0,0.05 for hover and low speed)")
+    ap.add_argument("--prototype", default="",
+                    help="with --random: also cubic interpolants along mu (cr, pchip) and/or the ridge-aligned grid "
+                         "(shear): comma-separated")  # fmt: skip
     args = ap.parse_args()
+    if args.random is not None:
+        _random_main(args)
+        return
 
     import tablegen.build as tb
     from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
@@ -317,6 +645,46 @@ def main() -> None:
             f"before {load0:.2f}, after {os.getloadavg()[0]:.2f}"
         )
         print(json.dumps(result))
+
+
+def _random_main(args) -> None:
+    import tablegen.build as tb
+    from tablegen.aircraft import load_aircraft
+    from tablegen.table import LEVEL_FLOOR_DB
+
+    if LEVEL_FLOOR_DB != LEVEL_FLOOR:
+        raise SystemExit(f"the reader's level floor is {LEVEL_FLOOR_DB} dB; this bench assumes {LEVEL_FLOOR} dB")
+    if args.random < 1 or args.directions < 1:
+        raise SystemExit("--random and --directions: expected at least 1")
+    protos = tuple(p for p in args.prototype.split(",") if p)
+    bad = [p for p in protos if p not in ("cr", "pchip", "shear")]
+    if bad:
+        raise SystemExit(f"--prototype: {bad[0]!r}; expected cr, pchip and/or shear")
+    mu_range = RANDOM_MU
+    if args.mu_range is not None:
+        try:
+            mu_range = tuple(float(x) for x in args.mu_range.split(","))
+        except ValueError:
+            mu_range = ()
+        if len(mu_range) != 2 or not 0.0 <= mu_range[0] < mu_range[1] <= 0.45:
+            raise SystemExit(f"--mu-range: {args.mu_range!r}; expected LO,HI with 0 <= LO < HI <= 0.45")
+    grid = tb.load_grid(args.grid, load_aircraft())
+    step = args.sphere_step if args.sphere_step is not None else grid.settings.sphere_step_deg
+    load0 = os.getloadavg()[0]
+    res = random_check(grid, args.random, args.seed, args.directions, args.workers, protos, float(step), mu_range)
+    res["load_average_before_after"] = [round(load0, 2), round(os.getloadavg()[0], 2)]
+    res["workers"] = args.workers
+    rows = [("linear (reader)", res)] + [(f"{k} (prototype)", v) for k, v in res.get("prototypes", {}).items()]
+    print(f"{args.random} random states x {args.directions} random directions, grid {grid.name} "
+          f"({grid.n_points} points); loud: BVISPL >= 80 dB, OASPL >= 85 dB at r_ref; "
+          f"{res['states_failed']} states with a failed point left out")  # fmt: skip
+    for name, r in rows:
+        print(f"  {name:<28s} BVISPL p99 {r['bvispl_p99_db']} max {r['bvispl_max_db']} dB ({r['n_loud_bvispl']} "
+              f"loud); OASPL p99 {r['oaspl_p99_db']} max {r['oaspl_max_db']} dB ({r['n_loud_oaspl']} loud)")
+        for m in ("bvispl", "oaspl"):
+            print(f"    worst {m}: {r[f'{m}_worst']}")
+    print(f"  {res['points_computed']} points computed, {res['cpu_s']:.0f} CPU-s, {res['wall_s']:.0f} s wall")
+    print(json.dumps(res))
 
 
 if __name__ == "__main__":
