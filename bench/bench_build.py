@@ -145,7 +145,8 @@ def main() -> None:
             result.update(quick_grid_s=round(s.wall_s, 1), quick_grid_cpu_s=round(s.cpu_s, 1),
                           quick_assemble_s=round(s.assemble_s, 2),
                           quick_grid_mb=round(s.file_bytes / 1e6, 1),
-                          mb_per_point=round(s.file_bytes / 1e6 / quick.n_points, 3))
+                          mb_per_point=round(s.file_bytes / 1e6 / quick.n_points, 3),
+                          bytes_per_point=round(s.file_bytes / quick.n_points))
             result["default_grid_mb_estimate"] = round(result["mb_per_point"] * default.n_points)
             asm = s.assemble_s / quick.n_points * default.n_points
             result["default_grid_estimate_with_assembly_min"] = round((est_default + asm) / 60, 1)

@@ -32,13 +32,13 @@ import h5py
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from tablegen.build import GZIP_LEVEL
 from tablegen.table import (
     CHECKSUM_ALGORITHM,
     CHECKSUM_GROUP,
     CHECKSUMS_ATTR,
     ENCODING,
     FORMAT_VERSION,
+    GZIP_LEVEL,
     STATE_NAMES,
     TOTAL_STEP_DB,
     decode_sphere,

@@ -70,6 +70,7 @@ from tablegen.table import (
     ENCODING,
     FORMAT,
     FORMAT_VERSION,
+    GZIP_LEVEL,
     HARMONIC_SOURCES_ATTR,
     LEVEL_FLOOR_DB,
     MS_FLOOR,
@@ -1045,8 +1046,6 @@ def _unit_for_assembly(parts: Path, u, expect: _Expect) -> dict:
     return d
 
 
-#: gzip level of the point datasets (with the shuffle filter; docs/table-format.md, "Point datasets").
-GZIP_LEVEL = 6
 #: The offset of every stored level [dB]: the reader's floor (a level below it is read as it).
 LEVEL_OFFSET_DB = LEVEL_FLOOR_DB
 

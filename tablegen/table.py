@@ -109,6 +109,8 @@ POINT_GROUPS = ("levels", "harmonics")
 #: q of the level in dB, value = offset_db + q * step_db (q = 65535: NaN, a failed point), stored along each
 #: point's azimuth axis as differences from the previous azimuth (modulo 2^16), zigzag-mapped to uint16.
 ENCODING = "qsam-db-u16-azimuth-delta-zigzag"
+#: gzip level of the point datasets the build writes (with the shuffle filter; one chunk per point's sphere).
+GZIP_LEVEL = 6
 #: The code of NaN (a failed point); valid codes are 0..CODE_MAX.
 CODE_NAN = 65535
 CODE_MAX = 65534
@@ -968,13 +970,14 @@ class Table:
     def storage(self) -> dict:
         """How the points are stored: ``{"bytes_per_point", "step_db": {"total", "per_source"}, "max_error_db":
         {"total", "per_source"}}`` (the file's size over its grid points; the quantisation steps and their
-        rounding bound, step / 2)."""
+        rounding bound, step / 2; None for a kind of source the table does not have)."""
         steps = {s: self._codec[("levels", s, self.metrics[0])][0] for s in self.sources} if self.metrics else {}
-        tot = steps.get("total", math.nan)
-        per = max((v for s, v in steps.items() if s != "total"), default=math.nan)
+        tot = steps.get("total")
+        per = max((v for s, v in steps.items() if s != "total"), default=None)
         return {"bytes_per_point": self.path.stat().st_size / max(len(self._status_flat), 1),
                 "step_db": {"total": tot, "per_source": per},
-                "max_error_db": {"total": 0.5 * tot, "per_source": 0.5 * per}}  # fmt: skip
+                "max_error_db": {"total": None if tot is None else 0.5 * tot,
+                                 "per_source": None if per is None else 0.5 * per}}  # fmt: skip
 
     # ------------------------------------------------------------------------------------ the table's error
     def cell(self, mu, alpha_tpp, ct) -> tuple:

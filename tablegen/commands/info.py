@@ -120,9 +120,11 @@ def _text(info: dict) -> str:
     if s["failed"] > len(s["failed_first"]):
         lines.append(f"  ... and {s['failed'] - len(s['failed_first'])} more")
     st = info["storage"]
+    per = st["step_db"]["per_source"]
+    per = "" if per is None or math.isnan(per) else f", per source {per:g} dB"
     lines.append(f"storage: levels and harmonics in dB as uint16 codes, {st['bytes_per_point']:.0f} bytes a point "
-                 f"in the file; steps: total {st['step_db']['total']:g} dB, per source "
-                 f"{st['step_db']['per_source']:g} dB; harmonics of {', '.join(info['harmonic_sources'])}")
+                 f"in the file; steps: total {st['step_db']['total']:g} dB{per}; harmonics of "
+                 f"{', '.join(info['harmonic_sources'])}")
     lines += _check_lines(info["check"])
     v = info.get("verify")
     if v:
