@@ -100,21 +100,35 @@ class SenderClock:
       A link silent for an hour resumes at once: its clock advanced as much as the receiver's;
     - ``"restart"``: the records keep disagreeing with the clock, all behind or all ahead, for
       :data:`REBOOT_AFTER` records or for :data:`RESTART_AFTER_S` of the receiver's time (at least two records),
-      and agree with each other as a running clock: none more than :data:`RUN_ORDER_S` behind the latest of
-      them, and the last later than the first. The sender rebooted or its clock was reset, or the latest time
-      was itself a bad stamp (one far-future record when nothing came before it). The clock starts afresh at
-      ``t``; the caller starts afresh too. A clock that runs backwards, stands still or jumps about never
-      confirms itself: its records stay dropped, and the input goes stale.
+      and behave as one running clock:
+
+      - in order: none more than :data:`RUN_ORDER_S` behind the latest of them, and the last later than the
+        first;
+      - at the receiver's pace (with ``wall``): the run's times advance as much as the receiver's clock over
+        the same records, within half of it plus :data:`RUN_ORDER_S` (a clock running 500 times too fast never
+        confirms itself);
+      - behind a clock already believed (one that has run on for :data:`REBOOT_AFTER` records), a restarted
+        clock counts from the sender's reboot, which came after its latest believed record: its first time
+        must not exceed the receiver's time since that record plus :data:`FORWARD_SLACK_S`. An old recording
+        of the sender played back onto the link (its times are those of long before the silence) is
+        therefore never taken for a reboot. Until the clock is believed, a run in order and at pace is enough
+        (the latest time was itself a bad stamp: one far-future record when nothing came before it).
+
+      The clock starts afresh at ``t``; the caller starts afresh too. A clock that runs backwards, stands
+      still, jumps about or runs at another pace never confirms itself: its records stay dropped, and the
+      input goes stale.
 
     A lone bad stamp therefore costs its own record; a real clock change costs at most 16 records or half a
-    second.
+    second. Limit: after a silence longer than the played-back recording's times, a recording cannot be told
+    from a reboot by its clock.
     """
 
-    __slots__ = ("_run", "_run_kind", "_run_t", "latest", "wall")
+    __slots__ = ("_believed", "_run", "_run_kind", "_run_t", "latest", "wall")
 
     def __init__(self):
         self.latest = -math.inf  # the latest time believed
         self.wall = None  # the receiver's time when it came
+        self._believed = 0  # records on the clock since it (re)started, counted up to REBOOT_AFTER
         self._run: list = []  # receiver times of the records disagreeing with the clock in a row
         self._run_t: list = []  # ... and their times
         self._run_kind = None
@@ -130,30 +144,47 @@ class SenderClock:
             allowed = FORWARD_JUMP_S if wall is None or self.wall is None else (wall - self.wall) + FORWARD_SLACK_S
             kind = "time_jump" if ahead > allowed else None
         if kind is None:
-            self._run.clear()
+            self._clear_run()
             if t >= self.latest:
                 self.latest, self.wall = t, wall
+            self._believed = min(self._believed + 1, REBOOT_AFTER)
             return "ok"
         if kind != self._run_kind or (self._run_t and t < max(self._run_t) - RUN_ORDER_S):
-            self._run.clear()  # a new run: another direction, or out of order with the one so far
-            self._run_t.clear()
+            self._clear_run()  # a new run: another direction, or out of order with the one so far
             self._run_kind = kind
         self._run.append(wall)
         self._run_t.append(t)
-        r = self._run
-        if (len(r) >= REBOOT_AFTER or (len(r) >= 2 and r[0] is not None and wall is not None
-                                       and wall - r[0] >= RESTART_AFTER_S)) and t > self._run_t[0]:
+        r, rt = self._run, self._run_t
+        long_enough = len(r) >= REBOOT_AFTER or (len(r) >= 2 and r[0] is not None and wall is not None
+                                                 and wall - r[0] >= RESTART_AFTER_S)  # fmt: skip
+        if long_enough and t > rt[0] and self._running(kind):
             self._start(t, wall)
             return "restart"
-        if len(r) > REBOOT_AFTER:  # a long run that does not advance: kept bounded
-            del r[0], self._run_t[0]
+        if len(r) > REBOOT_AFTER:  # a long run that does not confirm itself: kept bounded
+            del r[0], rt[0]
         return kind
 
-    def _start(self, t, wall):
-        self.latest, self.wall = t, wall
+    def _running(self, kind) -> bool:
+        """The run behaves as one clock restarted at the receiver's pace (class docstring)."""
+        r, rt = self._run, self._run_t
+        if r[0] is None or r[-1] is None:
+            return True  # a log replayed: no receiver's clock to judge the pace by
+        d_wall, d_t = r[-1] - r[0], rt[-1] - rt[0]
+        if abs(d_t - d_wall) > 0.5 * d_wall + RUN_ORDER_S:
+            return False
+        if kind == "late_packet" and self._believed >= REBOOT_AFTER and self.wall is not None:
+            return rt[0] <= (r[0] - self.wall) + FORWARD_SLACK_S
+        return True
+
+    def _clear_run(self):
         self._run.clear()
         self._run_t.clear()
         self._run_kind = None
+
+    def _start(self, t, wall):
+        self.latest, self.wall = t, wall
+        self._believed = 1
+        self._clear_run()
 
 
 class _Series:
@@ -601,6 +632,17 @@ JSON_REQUIRED = ("t", "u", "w", "q", "fx", "fz", "theta")
 JSON_OPTIONAL = ("rho", "omega", "theta0", "B1", "heading", "roll", "track", "position")
 
 
+def _number(key: str, v) -> float:
+    """A JSON number as a float; ValueError naming the key for a non-number or an integer beyond a float."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"state.{key}: {v!r}; expected a number")
+    try:
+        return float(v)
+    except OverflowError:
+        raise ValueError(f"state.{key}: an integer of {len(str(abs(v)))} digits; expected a number within "
+                         "the float range") from None
+
+
 def sample_from_json(obj, *, aircraft=None) -> LiveSample:
     """A state sample from the zenoh JSON input (docs/service.md §6); raises ValueError naming the key."""
     if not isinstance(obj, dict):
@@ -610,10 +652,7 @@ def sample_from_json(obj, *, aircraft=None) -> LiveSample:
         raise ValueError(f"state: unknown key(s) {sorted(unknown)}")
     vals = {}
     for k in JSON_REQUIRED:
-        v = obj.get(k)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ValueError(f"state.{k}: {v!r}; expected a number")
-        vals[k] = float(v)
+        vals[k] = _number(k, obj.get(k))
     if not math.isfinite(vals["t"]):
         raise ValueError(f"state.t: {vals['t']}; expected a finite time [s]")
     opt = {}
@@ -625,11 +664,9 @@ def sample_from_json(obj, *, aircraft=None) -> LiveSample:
             if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) and not
                                                                  isinstance(x, bool) for x in v)):
                 raise ValueError(f"state.position: {v!r}; expected [north, east, down] in metres")
-            opt[k] = tuple(float(x) for x in v)
+            opt[k] = tuple(_number(k, x) for x in v)
             continue
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ValueError(f"state.{k}: {v!r}; expected a number")
-        opt[k] = float(v)
+        opt[k] = _number(k, v)
     stale_flag = obj.get("stale", False)
     if not isinstance(stale_flag, bool):
         raise ValueError(f"state.stale: {stale_flag!r}; expected true or false")

@@ -111,6 +111,27 @@ cpu_latency_us = 0
         self.err.seek(0)
         return self.err.read()
 
+    def flight(self, start_s: float) -> list[bytes]:
+        """The log's packets with the vehicle's clock moved so that its flight starts at ``start_s`` [s]: the
+        vehicle rebooted (a small ``start_s``) or flew on. The log itself sent again is an old recording of the
+        vehicle, which the daemon never takes for a reboot (service.live.SenderClock)."""
+        from pymavlink.dialects.v20 import ardupilotmega as mav
+
+        parser = mav.MAVLink(None)
+        msgs = [parser.decode(bytearray(p)) for p in self.packets]
+        t0 = min(m.time_boot_ms for m in msgs if hasattr(m, "time_boot_ms")) * 1e-3
+        out = []
+        for m in msgs:
+            shift = start_s - t0
+            if hasattr(m, "time_boot_ms"):
+                m.time_boot_ms = round(m.time_boot_ms + 1e3 * shift)
+            elif getattr(m, "time_usec", 0) and m.time_usec < 10**14:  # a time since boot, not a Unix time
+                m.time_usec = round(m.time_usec + 1e6 * shift)
+            sender = mav.MAVLink(None, srcSystem=m.get_srcSystem(), srcComponent=m.get_srcComponent())
+            sender.seq = m.get_seq()
+            out.append(bytes(m.pack(sender)))
+        return out
+
     def send(self, packets, rate_hz=None):
         for i, pkt in enumerate(packets):
             self.udp.sendto(pkt, ("127.0.0.1", self.mport))
@@ -270,8 +291,8 @@ def test_bad_input_is_counted_skipped_and_memory_stays_flat(live):
     nan_inf = [m.attitude_encode(90_000 + k, float("nan"), float("inf"), 0.0, 0.0, float("-inf"), 0.0).pack(m)
                for k in range(20)]  # fmt: skip
     live.send(nan_inf)
-    live.send(live.packets[:300])  # time going backwards (the log again: late packets, then a reboot)
-    live.send(live.packets * 2)  # a burst: the whole log as fast as the socket takes it (> 10x the flight's rate)
+    live.send(live.packets[:300])  # time going backwards (the log again: late packets, never a reboot)
+    live.send(live.flight(0.5) * 2)  # a burst: a rebooted flight twice as fast as the socket takes it (> 10x)
     rng = random.Random(7)
     fuzz = [_mutate(rng, rng.choice(live.packets)) for _ in range(10_000)]
     live.send(fuzz[:5000])
@@ -285,9 +306,10 @@ def test_bad_input_is_counted_skipped_and_memory_stays_flat(live):
     text = live.metrics()
     assert 'reason="bad_packet"' in text and 'reason="late_packet"' in text
     assert 'reason="nonfinite_value"' in text
-    # after all that, a fresh flight (the clock started afresh) is still predicted
+    # after all that, a fresh flight (the vehicle rebooted: its clock started afresh) is still predicted
     n0 = len(live.preds)
-    live.send(live.packets, rate_hz=1000)
+    time.sleep(1.0)
+    live.send(live.flight(0.5), rate_hz=1000)
     live.wait(lambda: len(live.preds) > n0 + 50, 20, "predictions after the fuzz")
 
 

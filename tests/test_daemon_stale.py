@@ -93,9 +93,31 @@ def test_a_silent_vehicle_goes_stale_whatever_else_the_link_carries(live):
     assert rejected.get("other_sender", 0) >= 10 and rejected.get("bad_packet", 0) > 0, rejected
     # the vehicle again (its clock started afresh: a reboot): ok, predictions, levels to the ground station
     n_pred = len(live.preds)
-    live.send(live.packets, rate_hz=300)
+    live.send(live.flight(0.5), rate_hz=300)  # the vehicle rebooted
     live.wait(lambda: len(live.preds) > n_pred + 50, 20, "predictions when the vehicle is back")
     live.wait(lambda: live.status[-1]["status"] == "ok", 5, "status ok when the vehicle is back")
+
+
+def test_an_old_recording_of_the_vehicle_played_back_stays_stale(live):
+    """The vehicle flies and goes silent; then its own packets of a few seconds before are played back onto the
+    link at the flight's rate (a ground station's tlog playback): they were taken for a reboot after 16 late
+    packets, and the daemon said ``ok`` and sent its QS_* values as current. A reboot's clock counts from the
+    reboot, after the latest record believed, so these are late packets: the status stays ``stale``, the ground
+    station gets QS_STALE = 1 and nothing else, no prediction is made, and ``late_packet`` counts them."""
+    flight = live.flight(1000.0)  # a new flight on the vehicle's clock (t 1000-1005 s)
+    n_status = len(live.status)
+    live.send(flight, rate_hz=170)  # the flight's own rate: 840 packets in 5 s
+    live.wait(lambda: any(s["status"] == "ok" for s in live.status[n_status:]), 20, "status ok in flight")
+    live.wait(lambda: live.status[-1]["status"] == "stale", 10, "status stale after the flight")
+    late0 = live.status[-1]["health"]["rejected"].get("late_packet", 0)
+    n_gcs, n_pred, n_status = len(live.gcs_msgs), len(live.preds), len(live.status)
+    live.send(flight[: len(flight) * 3 // 4], rate_hz=170)  # t 1000-1003.7, played back at the same pace
+    time.sleep(0.5)
+    assert len(live.preds) == n_pred, "a prediction from the played-back recording"
+    assert {s["status"] for s in live.status[n_status:]} <= {"stale"}, [s["status"] for s in live.status[n_status:]]
+    sent = _named(live.gcs_msgs, n_gcs)
+    assert sent and {name for name, _ in sent} == {"QS_STALE"} and all(v == 1.0 for _, v in sent), sent
+    assert live.status[-1]["health"]["rejected"].get("late_packet", 0) - late0 > 300
 
 
 def _state(t, i=2):

@@ -305,6 +305,57 @@ def test_live_mavlink_a_far_future_stamp_costs_one_record_and_a_long_silence_not
     assert not again[-1].stale
 
 
+def test_an_old_recording_a_backward_or_too_fast_clock_is_never_a_restart():
+    """service.live.SenderClock, the classes a hostile re-test found: (1) the vehicle's own packets of a few
+    seconds before, played back onto the link after a short silence (a ground station's tlog playback), at the
+    real rate, were taken for a reboot after 16 records and predicted as current -- a reboot's new clock
+    counts from the reboot, after the latest believed record, so it cannot be 100 s after 1.5 s of silence;
+    (2) a clock running backwards confirmed itself once an earlier late packet had left its time in the run;
+    (3) a clock advancing 10 s per record at 50 Hz restarted every 16 records. None of them is followed; a
+    real reboot (a new clock from about zero after the silence) and a bad first stamp still are."""
+    from service.live import REBOOT_AFTER, SenderClock
+
+    def feed(c, times, wall0, dt=0.02):
+        return [c.check(t, wall0 + dt * k) for k, t in enumerate(times)]
+
+    flight = [100.0 + 0.02 * k for k in range(400)]  # 8 s at 50 Hz, believed
+    c = SenderClock()
+    assert set(feed(c, flight, 0.0)) == {"ok"}
+    old = [102.0 + 0.02 * k for k in range(200)]  # its records of 2-6 s, again, 1.5 s after it went silent
+    assert set(feed(c, old, 8.0 + 1.5)) == {"late_packet"}
+    # a real reboot after the same silence: its boot clock starts near zero, followed within 16 records
+    out = feed(c, [0.8 + 0.02 * k for k in range(40)], 8.0 + 1.5 + 4.0 + 1.0)
+    assert "restart" in out and out.index("restart") < REBOOT_AFTER and out[REBOOT_AFTER:] == ["ok"] * 24
+
+    c = SenderClock()
+    feed(c, [100.0 + 0.02 * k for k in range(50)], 0.0)
+    assert c.check(97.0, 1.0) == "late_packet"  # one late packet: a run of one
+    feed(c, [101.0 + 0.02 * k for k in range(50)], 1.02)
+    out = feed(c, [101.5 - 0.02 * k for k in range(150)], 2.02)  # then the clock runs backwards
+    assert "restart" not in out and c.latest >= 101.98
+
+    c = SenderClock()
+    feed(c, [100.0 + 0.02 * k for k in range(50)], 0.0)
+    out = feed(c, [110.0 + 10.0 * k for k in range(200)], 1.0)  # 10 s per record, 50 records a second
+    assert "restart" not in out
+
+    c = SenderClock()  # a first stamp far in the future, then the real clock: followed
+    assert c.check(1e12, 0.0) == "ok"
+    out = feed(c, [10.0 + 0.02 * k for k in range(20)], 0.02)
+    assert "restart" in out and out.index("restart") < REBOOT_AFTER
+
+
+def test_a_json_number_beyond_a_float_is_a_bad_state_naming_the_key():
+    """A zenoh state whose ``t`` is an integer of 400 digits raised OverflowError (counted internal_error)."""
+    from service.live import sample_from_json
+
+    state = {"t": 10**400, "u": 40.0, "w": 1.0, "q": 0.0, "fx": 0.0, "fz": -9.8, "theta": 0.0}
+    with pytest.raises(ValueError, match=r"state\.t: an integer of 401 digits"):
+        sample_from_json(state)
+    with pytest.raises(ValueError, match=r"state\.position"):
+        sample_from_json(dict(state, t=1.0, position=[0.0, 10**400, 0.0]))
+
+
 def test_a_clock_that_runs_back_or_stands_still_never_confirms_a_restart():
     """A sender whose stamps keep going back (0.1 s per record), stand still, or jump about is never followed
     (each record dropped, the input goes stale), while a real restart still is."""
