@@ -32,6 +32,10 @@ time goes back is dropped as a late packet, unless the clock does not come back 
 :data:`FORWARD_JUMP_S`. Segments are laid end to end on one increasing timeline, one second apart
 (:data:`SEGMENT_GAP_S`), so the streams' ``t`` never decreases; ``TelemetryLog.segments`` gives each
 segment's span on it.
+
+Before the clock rule, a record that repeats an earlier one of its segment (the same message type, time stamp
+and values: a stretch or a record written twice, by a logger or a copy) is dropped and counted
+``duplicate_record`` (:func:`repeated_records`), so that a repeat is never taken for a reboot.
 """
 
 from __future__ import annotations
@@ -263,9 +267,112 @@ class Clock:
     segments: list[tuple[float, float]]
 
 
+def _earliest_equal(members: np.ndarray, *cols: np.ndarray) -> np.ndarray:
+    """For each of ``members`` (record indices, increasing), the earliest member whose key columns ``cols``
+    (arrays of ``len(members)`` integers) all equal its own (itself when none is earlier)."""
+    if not len(members):
+        return members.copy()
+    order = np.lexsort((members, *cols[::-1]))  # cols[0] the primary key; equal keys in the log's order
+    same = np.ones(len(order) - 1, bool)
+    for c in cols:
+        cs = c[order]
+        same &= cs[1:] == cs[:-1]
+    starts = np.concatenate([[True], ~same])
+    first = order[starts][np.cumsum(starts) - 1]
+    out = np.empty(len(members), np.int64)
+    out[order] = members[first]
+    return out
+
+
+def _anchor_rank(untimed: np.ndarray, kind: np.ndarray, anchor_key: np.ndarray) -> np.ndarray:
+    """Rank of each record without a time among the records of its kind since its anchor's time changed last
+    (``anchor_key``: the anchor time's bits per record, in the log's order), 0, 1, ...: so that two records of
+    one kind between the same time stamps are told apart by their place, not taken for a repeat."""
+    n = len(kind)
+    block = np.cumsum(np.concatenate([[0], anchor_key[1:] != anchor_key[:-1]])) if n else np.zeros(0, np.int64)
+    idx = np.flatnonzero(untimed)
+    rank = np.zeros(n, np.int64)
+    if idx.size:
+        order = np.lexsort((idx, kind[idx], block[idx]))
+        b, k = block[idx][order], kind[idx][order]
+        starts = np.concatenate([[True], (b[1:] != b[:-1]) | (k[1:] != k[:-1])])
+        pos = np.arange(len(order))
+        rank[idx[order]] = pos - np.maximum.accumulate(np.where(starts, pos, 0))
+    return rank
+
+
+def repeated_records(t, kind, values, distinct=False) -> np.ndarray:
+    """The earlier record each record repeats, by index, or -1 (the repeat rule every reader applies).
+
+    ``t`` [s] (NaN: the record has no time of its own), ``kind`` (stream key) and ``values`` (an integer id
+    of the record's values: equal ids for equal values, :func:`content_ids`) of the records in the log's order.
+    A record with a time repeats the earliest record of its kind with the same time and values. A record
+    without a time is compared by its place instead: its kind, values and the value of the latest time stamp
+    before it (or of the first one after it), and, unless it is ``distinct`` (bool, per record or for all: its
+    values tell it apart from every other record of its kind, a MAVLink sequence number or a GPS time among
+    them), its rank among the records of its kind between those stamps. So a repeated stretch is recognised
+    whole, while two records of one kind and equal values between the same time stamps (a vehicle at rest in
+    a log timed by GPS alone) are both kept. Whether a repeat and its original are in the same segment is
+    :func:`resolve_clock`'s to check. Arrays of ``len(t)`` values, sorted once per key.
+    """
+    return _repeats(t, kind, values, distinct)[0]
+
+
+def _repeats(t, kind, values, distinct=False) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`repeated_records`, and whether each repeat was found by the first time stamp after it and its
+    original (so that their segments are those of the stamps after them)."""
+    t = np.asarray(t, dtype=float)
+    kind = np.asarray(kind, np.int64)
+    vid = np.asarray(values, np.int64)
+    n = len(t)
+    distinct = np.broadcast_to(np.asarray(distinct, bool), (n,))
+    orig = np.full(n, -1, np.int64)
+    after = np.zeros(n, bool)
+    if n < 2:
+        return orig, after
+    idx = np.arange(n)
+    timed = np.isfinite(t)
+    bits = np.where(timed, t, 0.0).view(np.int64)
+    found = _earliest_equal(idx[timed], kind[timed], bits[timed], vid[timed])
+    orig[timed] = np.where(found != idx[timed], found, -1)
+    untimed = ~timed
+    if untimed.any() and timed.any():
+        prev = np.maximum.accumulate(np.where(timed, idx, -1))
+        nxt = np.minimum.accumulate(np.where(timed, idx, n)[::-1])[::-1]
+        for anchor, ok in ((prev, prev >= 0), (nxt, nxt < n)):
+            key = np.where(ok, bits[np.clip(anchor, 0, n - 1)], np.iinfo(np.int64).min)
+            ranked = untimed & ~distinct
+            if anchor is nxt:  # ranked from the end: the same place before the next stamp
+                rank = _anchor_rank(ranked[::-1], kind[::-1], key[::-1])[::-1]
+            else:
+                rank = _anchor_rank(ranked, kind, key)
+            sel = untimed & ok
+            m = idx[sel]
+            found = _earliest_equal(m, kind[sel], key[sel], rank[sel], vid[sel])
+            hit = (found != m) & (orig[m] < 0)
+            orig[m[hit]] = found[hit]
+            after[m[hit]] = anchor is nxt
+    return orig, after
+
+
+def content_ids(rows: np.ndarray) -> np.ndarray:
+    """An integer id per row of ``rows`` (2-D, one row per record): equal ids for bit-identical rows."""
+    rows = np.ascontiguousarray(np.asarray(rows, float).reshape(len(rows), -1))
+    if not len(rows):
+        return np.zeros(0, np.int64)
+    keys = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    return np.unique(keys, return_inverse=True)[1].reshape(-1).astype(np.int64)
+
+
+#: Times the repeat rule re-resolves the clock with repeats found across segments put back (a reboot's record
+#: equal to one before it, a coincidence) before it keeps what it has.
+_REPEAT_ROUNDS = 4
+
+
 def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = True,
-                  late_reason: str | None = None) -> Clock:
-    """Vehicle clock of records in the log's order: drop outliers and late packets, split at reboots, one timeline.
+                  late_reason: str | None = None, values=None, distinct=False) -> Clock:
+    """Vehicle clock of records in the log's order: drop repeats, outliers and late packets, split at reboots,
+    one timeline.
 
     Parameters
     ----------
@@ -275,8 +382,9 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
     kind : array_like of int
         Stream key per record (message type and instance): time must increase within one kind.
     counters : Counters
-        Dropped records are counted here as ``time_outlier`` (:func:`time_outliers`), ``late_packet``,
-        ``time_backwards``, ``duplicate_time`` or ``no_clock``, under ``names[kind]`` when given.
+        Dropped records are counted here as ``duplicate_record`` (:func:`repeated_records`), ``time_outlier``
+        (:func:`time_outliers`), ``late_packet``, ``time_backwards``, ``duplicate_time`` or ``no_clock``,
+        under ``names[kind]`` when given.
     strict : bool
         Two records of one kind with the same time: the second is a duplicate (MAVLink, ULog) or kept (the
         dataflash logs' millisecond clock may repeat).
@@ -284,67 +392,41 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
         The reason a record behind the clock is counted under: ``"late_packet"`` (default with ``strict``:
         a MAVLink stream, where packets arrive late) or ``"time_outlier"`` (default otherwise; logs written
         on board have no late packets).
+    values : array_like of int, optional
+        An id of each record's values (:func:`content_ids`): with it, a record that repeats an earlier record
+        of its segment (:func:`repeated_records`) is dropped before the clock rule. A repeat found in a later
+        segment than its original (a reboot's record equal to one before the reboot) is put back.
+    distinct : bool or array_like of bool
+        Records whose values tell them apart from every other record of their kind (:func:`repeated_records`).
     """
     t = np.asarray(t, dtype=float)
     kind = np.asarray(kind)
     n = len(t)
-    keep = np.zeros(n, bool)
-    seg = np.zeros(n, np.int64)
-    local = np.full(n, np.nan)
-    reasons = np.zeros(n, np.int8)  # 0 kept, 1 behind the clock, 2 backwards, 3 duplicate, 5 no clock, 6 outlier
-    lone = time_outliers(t, kind)
-    reasons[lone == 1] = 6
-    reasons[lone == 2] = 1
-    timed = np.flatnonzero(np.isfinite(t) & (lone == 0))
-    fut = np.full(n, -np.inf)
-    fut[timed] = _future_max(t[timed], LOOKAHEAD)
-    last: dict = {}
-    seg_max = -math.inf
-    segment = -1
-    carried = math.nan
-    tl = t.tolist()
-    kl = kind.tolist()
-    fl = fut.tolist()
-    ll = lone.tolist()
-    for i in range(n):
-        if ll[i]:
-            continue
-        ti = tl[i]
-        if ti != ti:  # NaN: no own clock
-            if segment < 0:
-                reasons[i] = 5
-                continue
-            keep[i] = True
-            seg[i] = segment
-            local[i] = carried
-            continue
-        k = kl[i]
-        if segment < 0:
-            segment, seg_max = 0, ti
-        elif ti < seg_max - BACK_TOLERANCE_S:
-            if fl[i] >= seg_max - BACK_TOLERANCE_S or fl[i] == -math.inf:
-                reasons[i] = 1
-                continue
-            segment += 1
-            seg_max = ti
-            last = {}
-        elif ti > seg_max + FORWARD_JUMP_S:  # confirmed (not an outlier): a new time base
-            segment += 1
-            seg_max = ti
-            last = {}
-        prev = last.get(k)
-        if prev is not None and (ti < prev or (strict and ti == prev)):
-            reasons[i] = 2 if ti < prev else 3
-            continue
-        last[k] = ti
-        if ti > seg_max:
-            seg_max = ti
-        carried = ti
-        keep[i] = True
-        seg[i] = segment
-        local[i] = ti
+    rep = np.zeros(n, bool)
+    if values is not None and n:
+        orig, after = _repeats(t, kind, values, distinct)
+        rep = orig >= 0
+    keep, seg, local, reasons = _clock_core(t, kind, strict, ~rep)
+    idx = np.arange(n)
+    for _ in range(_REPEAT_ROUNDS):
+        if not rep.any():
+            break
+        # a repeat is one of its original's segment: that of the latest kept record at or before each (of the
+        # first kept time stamp at or after each, for a repeat found by the stamp after it)
+        latest = np.maximum.accumulate(np.where(keep, idx, -1))
+        seg_before = np.where(latest >= 0, seg[np.clip(latest, 0, None)], 0)
+        nxt = np.minimum.accumulate(np.where(keep & np.isfinite(t), idx, n)[::-1])[::-1]
+        seg_after = np.where(nxt < n, seg[np.clip(nxt, None, n - 1)], seg.max(initial=0))
+        o = np.clip(orig, 0, None)
+        elsewhere = rep & (np.where(after, seg_after != seg_after[o], seg_before != seg_before[o]))
+        if not elsewhere.any():
+            break
+        rep &= ~elsewhere
+        keep, seg, local, reasons = _clock_core(t, kind, strict, ~rep)
+    reasons[rep] = 7
     late = late_reason or ("late_packet" if strict else "time_outlier")
-    labels = {1: late, 2: "time_backwards", 3: "duplicate_time", 5: "no_clock", 6: "time_outlier"}
+    labels = {7: "duplicate_record", 1: late, 2: "time_backwards", 3: "duplicate_time", 5: "no_clock",
+              6: "time_outlier"}
     for code, label in labels.items():
         idx = np.flatnonzero(reasons == code)
         if idx.size:
@@ -366,11 +448,82 @@ def resolve_clock(t, kind, counters: Counters, names=None, *, strict: bool = Tru
     return Clock(keep, seg, timeline, spans)
 
 
+def _clock_core(t: np.ndarray, kind: np.ndarray, strict: bool, active: np.ndarray):
+    """The clock rule on the ``active`` records (the others are passed over, as if not in the log):
+    per record ``keep``, ``segment``, own time and reason code (0 kept, 1 behind the clock, 2 backwards,
+    3 duplicate, 5 no clock, 6 outlier; inactive records 0 and not kept)."""
+    n = len(t)
+    keep = np.zeros(n, bool)
+    seg = np.zeros(n, np.int64)
+    local = np.full(n, np.nan)
+    reasons = np.zeros(n, np.int8)
+    on = np.flatnonzero(active)
+    ta, ka = t[on], kind[on]
+    lone = time_outliers(ta, ka)
+    ra = np.zeros(len(on), np.int8)
+    ra[lone == 1] = 6
+    ra[lone == 2] = 1
+    timed = np.flatnonzero(np.isfinite(ta) & (lone == 0))
+    fut = np.full(len(on), -np.inf)
+    fut[timed] = _future_max(ta[timed], LOOKAHEAD)
+    keep_a = np.zeros(len(on), bool)
+    seg_a = np.zeros(len(on), np.int64)
+    local_a = np.full(len(on), np.nan)
+    last: dict = {}
+    seg_max = -math.inf
+    segment = -1
+    carried = math.nan
+    tl = ta.tolist()
+    kl = ka.tolist()
+    fl = fut.tolist()
+    ll = lone.tolist()
+    for i in range(len(on)):
+        if ll[i]:
+            continue
+        ti = tl[i]
+        if ti != ti:  # NaN: no own clock
+            if segment < 0:
+                ra[i] = 5
+                continue
+            keep_a[i] = True
+            seg_a[i] = segment
+            local_a[i] = carried
+            continue
+        k = kl[i]
+        if segment < 0:
+            segment, seg_max = 0, ti
+        elif ti < seg_max - BACK_TOLERANCE_S:
+            if fl[i] >= seg_max - BACK_TOLERANCE_S or fl[i] == -math.inf:
+                ra[i] = 1
+                continue
+            segment += 1
+            seg_max = ti
+            last = {}
+        elif ti > seg_max + FORWARD_JUMP_S:  # confirmed (not an outlier): a new time base
+            segment += 1
+            seg_max = ti
+            last = {}
+        prev = last.get(k)
+        if prev is not None and (ti < prev or (strict and ti == prev)):
+            ra[i] = 2 if ti < prev else 3
+            continue
+        last[k] = ti
+        if ti > seg_max:
+            seg_max = ti
+        carried = ti
+        keep_a[i] = True
+        seg_a[i] = segment
+        local_a[i] = ti
+    keep[on], seg[on], local[on], reasons[on] = keep_a, seg_a, local_a, ra
+    return keep, seg, local, reasons
+
+
 class Records:
     """Rows of each message type in arrival order, collected before the clock is resolved.
 
     ``add(name, t, row)`` appends a record (``t`` [s] or NaN) and its field values; :meth:`finish` resolves
-    the clock and returns, per message type, ``(timeline, segment, columns)`` of the kept rows.
+    the clock (repeated records dropped by their values, :func:`resolve_clock`) and returns, per message type,
+    ``(timeline, segment, columns)`` of the kept rows.
     """
 
     def __init__(self) -> None:
@@ -380,8 +533,12 @@ class Records:
         self.rows: dict[str, list] = {}
         self.seq: dict[str, list[int]] = {}
         self.columns: dict[str, tuple[str, ...]] = {}
+        self.number: list[int] = []
 
-    def add(self, name: str, t: float, row: tuple, columns: tuple[str, ...], kind: str | None = None) -> None:
+    def add(self, name: str, t: float, row: tuple, columns: tuple[str, ...], kind: str | None = None,
+            number: int | None = None) -> None:
+        """``number``: one that tells the record apart from the others of its kind (a MAVLink sequence number),
+        compared with its values by the repeat rule (:func:`repeated_records`, ``distinct``)."""
         key = kind or name
         kid = self.kind_ids.setdefault(key, len(self.kind_ids))
         if name not in self.rows:
@@ -390,17 +547,28 @@ class Records:
         self.rows[name].append(row)
         self.t.append(t)
         self.kind.append(kid)
+        self.number.append(-1 if number is None else number)
 
     def finish(self, counters: Counters, *, strict: bool = True):
         names = {v: k for k, v in self.kind_ids.items()}
-        clock = resolve_clock(np.array(self.t, float), np.array(self.kind, np.int64), counters, names,
-                              strict=strict)
-        out = {}
+        data, seqs = {}, {}
+        vid = np.zeros(len(self.t), np.int64)
+        number = np.array(self.number, np.int64)
+        base = 0
         for name, rows in self.rows.items():
-            seq = np.array(self.seq[name], np.int64)
+            seqs[name] = np.array(self.seq[name], np.int64)
+            data[name] = np.array(rows, dtype=float).reshape(len(rows), -1)
+            ids = content_ids(np.column_stack([data[name], number[seqs[name]]]))
+            vid[seqs[name]] = ids + base  # the repeat rule compares the values: one id space for all types
+            base += int(ids.max(initial=-1)) + 1
+        clock = resolve_clock(np.array(self.t, float), np.array(self.kind, np.int64), counters, names,
+                              strict=strict, values=vid, distinct=number >= 0)
+        out = {}
+        for name in self.rows:
+            seq = seqs[name]
             k = clock.keep[seq]
-            data = np.array(rows, dtype=float).reshape(len(rows), -1)[k]
-            cols = {c: data[:, j] for j, c in enumerate(self.columns[name])}
+            rows = data[name][k]
+            cols = {c: rows[:, j] for j, c in enumerate(self.columns[name])}
             out[name] = (clock.timeline[seq][k], clock.segment[seq][k], cols)
         return out, clock.segments
 

@@ -14,12 +14,16 @@ as ``no_clock``); the log notes say so.
 
 Damage: bytes that do not form a record are skipped and counted (``junk_bytes``), as are lines of a text
 log that are not records (``junk_lines``), records whose field count does not match their ``FMT``
-(``bad_record``), records of a type whose ``FMT`` lacks the columns a stream needs (``bad_format``: a damaged
-``FMT``; another source stands in where there is one) and an incomplete last record (``truncated``). GPS
+(``bad_record``) and an incomplete last record (``truncated``). A damaged ``FMT`` costs its type's records,
+counted ``bad_format`` (another source stands in where there is one): letters that do not describe the
+records, columns that lack what a stream needs, a damaged type id (:func:`parse_bin`), a damaged name or
+column list of a text log (:func:`parse_text`); a damaged length is read around (:func:`parse_bin`). GPS
 records before a 3-D fix (``Status < 3``, or ``Week`` = 0) carry bogus altitudes and are dropped as
-``no_gps_fix``. A time stamp (``TimeUS``,
-``TimeMS``, GPS ``T``; the GPS time of week where it is the clock) that disagrees with its neighbours is an
-outlier, dropped and counted as ``time_outlier`` (:func:`service.telemetry._common.time_outliers`).
+``no_gps_fix``. A record that repeats an earlier one (type, time and values: a stretch written twice) is
+dropped as ``duplicate_record`` (:func:`service.telemetry._common.repeated_records`; in a log timed by GPS alone,
+before the GPS clock is made). A time stamp (``TimeUS``, ``TimeMS``, GPS ``T``; the GPS time of week where it
+is the clock) that disagrees with its neighbours is an outlier, dropped and counted as ``time_outlier``
+(:func:`service.telemetry._common.time_outliers`).
 """
 
 from __future__ import annotations
@@ -29,7 +33,16 @@ import math
 import numpy as np
 
 from service.errors import TelemetryError
-from service.telemetry._common import Counters, Stream, TelemetryLog, resolve_clock, time_outliers
+from service.telemetry._common import (
+    BAD_FORMAT_MIN,
+    Counters,
+    Stream,
+    TelemetryLog,
+    content_ids,
+    repeated_records,
+    resolve_clock,
+    time_outliers,
+)
 
 HEADER = b"\xa3\x95"
 FMT_ID = 128
@@ -49,31 +62,61 @@ WEEK_S = 604800.0
 
 
 class _Fmt:
+    """One ``FMT`` record: name, length, format letters, columns; ``dtype`` of the letters (None when a letter
+    is unknown or the letters and columns do not pair up) and ``size``, the record length the letters give."""
+
     def __init__(self, name: str, length: int, fmt: str, columns: list[str]):
         self.name, self.length, self.fmt, self.columns = name, length, fmt, columns
         self.dtype = None
+        self.unknown_letter = any(ch not in LETTERS for ch in fmt)
         try:
             parts = []
             for col, ch in zip(columns, fmt, strict=True):
                 dt, _, count = LETTERS[ch]
                 parts.append((col, dt, (count,)) if count > 1 else (col, dt))
-            dtype = np.dtype(parts)
-            if dtype.itemsize == length - 3:
-                self.dtype = dtype
+            self.dtype = np.dtype(parts)
         except (KeyError, ValueError, TypeError):
             self.dtype = None
+        self.size = self.dtype.itemsize + 3 if self.dtype is not None else None
+
+    def decodes(self, length: int) -> bool:
+        """Whether records of ``length`` bytes (header included) are decoded by the letters."""
+        return self.size == length
+
+    def reason(self) -> str:
+        """What its records that cannot be decoded are counted as: ``unknown_format`` for a type the streams do
+        not use whose format has a letter this reader does not know (a newer log), else ``bad_format`` (a
+        damaged ``FMT``: its letters do not describe its records)."""
+        return "unknown_format" if self.unknown_letter and self.name not in USED and self.name != "PARM" \
+            else "bad_format"
 
 
 def _cstr(b: bytes) -> str:
     return b.split(b"\x00", 1)[0].decode("ascii", errors="replace")
 
 
-def parse_bin(data: bytes, counters: Counters):
-    """Records of a binary dataflash log: ``{name: (seq, columns)}`` and the number of records."""
+def parse_bin(data: bytes, counters: Counters, notes: list[str] | None = None):
+    """Records of a binary dataflash log: ``{name: (seq, columns)}`` and the number of records.
+
+    A record is framed by its ``FMT`` length when the next record starts right after it, else by the length
+    its format letters give when the next record starts there (a damaged length: the log notes say so);
+    records whose letters do not describe them are counted ``bad_format`` (:meth:`_Fmt.reason`). Records of
+    a type id that no ``FMT`` defines (a damaged type id) are junk, but when there are at least
+    :data:`~service.telemetry._common.BAD_FORMAT_MIN` of one id they are counted ``bad_format`` under
+    ``type N``, one per record, instead of their bytes as ``junk_bytes``.
+    """
     n = len(data)
     fmts: dict[int, _Fmt] = {FMT_ID: _Fmt("FMT", FMT_LEN, "BBnNZ", ["Type", "Length", "Name", "Format", "Columns"])}
     where: dict[int, list[int]] = {}
     seqs: dict[int, list[int]] = {}
+    undecoded: dict[int, int] = {}
+    by_letters: dict[int, int] = {}
+    undefined: dict[int, list[int]] = {}  # type id -> [records, bytes]
+    junk = 0
+
+    def chains(end: int) -> bool:  # the next record starts right after (or the file ends there)
+        return end == n or end + 1 == n or (end + 1 < n and data[end] == 0xA3 and data[end + 1] == 0x95)
+
     pos = 0
     seq = 0
     junk_from = None
@@ -82,49 +125,73 @@ def parse_bin(data: bytes, counters: Counters):
             mid = data[pos + 2]
             f = fmts.get(mid)
             if f is not None:
-                end = pos + f.length
+                length = f.length
+                if not (pos + length <= n and chains(pos + length)) and f.size is not None and f.size != length \
+                        and pos + f.size <= n and chains(pos + f.size):
+                    length = f.size
+                    by_letters[mid] = by_letters.get(mid, 0) + 1
+                end = pos + length
                 if end > n:
                     counters.drop("truncated", f.name)
                     counters.drop("truncated_bytes", n=n - pos)
+                    if junk_from is not None:
+                        junk += pos - junk_from
+                        junk_from = None
                     pos = n
                     break
-                # the next record must start right after this one (or the file end there)
-                if end == n or (end + 1 < n and data[end] == 0xA3 and data[end + 1] == 0x95) or end + 1 == n:
+                if chains(end):
                     if junk_from is not None:
-                        counters.drop("junk_bytes", n=pos - junk_from)
+                        junk += pos - junk_from
                         junk_from = None
                     if mid == FMT_ID:
-                        typ, length, name, fmt, cols = np.frombuffer(data, fmts[FMT_ID].dtype, 1, pos + 3)[0].tolist()
+                        typ, flen, name, fmt, cols = np.frombuffer(data, fmts[FMT_ID].dtype, 1, pos + 3)[0].tolist()
                         if typ != FMT_ID:
-                            fmts[typ] = _Fmt(_cstr(name), length, _cstr(fmt), _cstr(cols).split(",") if cols else [])
-                    else:
+                            fmts[typ] = _Fmt(_cstr(name), flen, _cstr(fmt), _cstr(cols).split(",") if cols else [])
+                    elif f.decodes(length):
                         where.setdefault(mid, []).append(pos + 3)
                         seqs.setdefault(mid, []).append(seq)
                         seq += 1
+                    else:
+                        undecoded[mid] = undecoded.get(mid, 0) + 1
                     pos = end
                     continue
         if junk_from is None:
             junk_from = pos
         nxt = data.find(HEADER, pos + 1)
+        if pos + 2 < n and data[pos] == 0xA3 and data[pos + 1] == 0x95 and data[pos + 2] not in fmts:
+            u = undefined.setdefault(data[pos + 2], [0, 0])
+            u[0] += 1
+            u[1] += (nxt if nxt >= 0 else n) - pos
         if nxt < 0:
             pos = n
             break
         pos = nxt
     if junk_from is not None:
-        counters.drop("junk_bytes", n=pos - junk_from)
+        junk += pos - junk_from
+    for mid, (records, nbytes) in sorted(undefined.items()):
+        if records >= BAD_FORMAT_MIN:
+            counters.drop("bad_format", f"type {mid}", records)
+            junk -= nbytes
+    counters.drop("junk_bytes", n=junk)
     if pos < n:
         counters.drop("truncated_bytes", n=n - pos)
+    for mid, k in by_letters.items():
+        f = fmts[mid]
+        if notes is not None:
+            notes.append(f"the FMT record of {f.name} gives {f.length} bytes, its format {f.size}: {k} records "
+                         "framed by the format (a damaged length)")
+    for mid, k in undecoded.items():
+        f = fmts[mid]
+        counters.read[f.name] += k
+        counters.drop(f.reason(), f.name, k)
     buf = np.frombuffer(data, np.uint8)
     out = {}
     for mid, offs in where.items():
         f = fmts[mid]
         counters.read[f.name] += len(offs)
-        if f.dtype is None:
-            counters.drop("unknown_format", f.name, len(offs))
-            continue
         if f.name not in USED and f.name != "PARM":
             continue
-        idx = np.asarray(offs)[:, None] + np.arange(f.length - 3)[None, :]
+        idx = np.asarray(offs)[:, None] + np.arange(f.size - 3)[None, :]
         rec = buf[idx].copy().view(f.dtype).reshape(-1)
         cols = {}
         for col, ch in zip(f.columns, f.fmt, strict=True):
@@ -139,11 +206,20 @@ def parse_bin(data: bytes, counters: Counters):
 
 
 def parse_text(text: str, counters: Counters):
-    """Records of a text dataflash log: ``{name: (seq, columns)}`` and the number of records."""
+    """Records of a text dataflash log: ``{name: (seq, columns)}`` and the number of records.
+
+    A damaged ``FMT`` line costs its type's records, counted ``bad_format`` under the type's name: at least
+    :data:`~service.telemetry._common.BAD_FORMAT_MIN` lines of a type that no ``FMT`` line defines (a damaged
+    name), or of a type whose lines mostly have another field count than its ``FMT`` line's columns. Fewer
+    such lines are ``junk_lines`` (lines that are no record) and ``bad_record`` (a damaged record).
+    """
     fmts: dict[str, list[str]] = {}
     formats: dict[str, str] = {}
     rows: dict[str, list] = {}
     seqs: dict[str, list[int]] = {}
+    undefined: dict[str, int] = {}
+    miscounted: dict[str, int] = {}
+    junk = 0
     seq = 0
     lines = text.splitlines()
     for i, line in enumerate(lines):
@@ -161,11 +237,17 @@ def parse_text(text: str, counters: Counters):
             continue
         cols = fmts.get(name)
         if cols is None:
-            counters.drop("junk_lines", n=1)
+            if len(parts) > 1 and name:
+                undefined[name] = undefined.get(name, 0) + 1
+            else:
+                junk += 1
             continue
         vals = parts[1:]
         if len(vals) != len(cols):
-            counters.drop("truncated" if i == len(lines) - 1 else "bad_record", name)
+            if i == len(lines) - 1:
+                counters.drop("truncated", name)
+            else:
+                miscounted[name] = miscounted.get(name, 0) + 1
             continue
         counters.read[name] += 1
         if name not in USED and name != "PARM":
@@ -182,6 +264,15 @@ def parse_text(text: str, counters: Counters):
         rows.setdefault(name, []).append(row)
         seqs.setdefault(name, []).append(seq)
         seq += 1
+    for name, k in undefined.items():
+        if k >= BAD_FORMAT_MIN:
+            counters.drop("bad_format", name, k)
+        else:
+            junk += k
+    counters.drop("junk_lines", n=junk)
+    for name, k in miscounted.items():
+        damaged = k >= BAD_FORMAT_MIN and k > counters.read[name]
+        counters.drop("bad_format" if damaged else "bad_record", name, k)
     out = {}
     for name, r in rows.items():
         cols = {}
@@ -213,13 +304,58 @@ def _record_times(tables, nrec):
     return t, boot
 
 
+def _renumber(tables):
+    """The records the streams use numbered 0..m-1, in log order: ``(tables, m)``."""
+    allseq = np.sort(np.concatenate([seq for seq, _ in tables.values()])) if tables else np.zeros(0, np.int64)
+    return {k: (np.searchsorted(allseq, seq), c) for k, (seq, c) in tables.items()}, len(allseq)
+
+
+def _kinds(tables, nrec):
+    """Stream key of each record (message type and instance) and the type name of each key."""
+    kind = np.zeros(nrec, np.int64)
+    names = {}
+    for k, (name, (seq, cols)) in enumerate(tables.items()):
+        inst = np.clip(_instance(cols, len(seq)), 0, 63)
+        kind[seq] = k * 64 + inst
+        for i in np.unique(inst).tolist():
+            names[k * 64 + i] = name
+    return kind, names
+
+
+def _content_ids(tables, nrec):
+    """An id of each record's values (equal ids: equal values and type), for the repeat rule."""
+    vid = np.zeros(nrec, np.int64)
+    base = 0
+    for seq, cols in tables.values():
+        rows = np.hstack([np.asarray(v, float).reshape(len(seq), -1) for v in cols.values()]) if cols else \
+            np.zeros((len(seq), 0))
+        ids = content_ids(rows)
+        vid[seq] = ids + base
+        base += int(ids.max(initial=-1)) + 1
+    return vid
+
+
+def _gps_time_key(cols):
+    return next((k for k in ("TimeMS", "Time", "GMS") if k in cols), None)
+
+
+def _gps_week_stamps(tables, nrec):
+    """The GPS time of week [s] of the GPS records that carry one (> 0), NaN elsewhere."""
+    t = np.full(nrec, np.nan)
+    if "GPS" in tables and (key := _gps_time_key(tables["GPS"][1])) is not None:
+        seq, cols = tables["GPS"]
+        tow = cols[key] * 1e-3
+        t[seq] = np.where(tow > 0, tow, np.nan)
+    return t
+
+
 def _gps_week_clock(tables, nrec, counters: Counters, notes: list[str]):
     """Times of all records interpolated between GPS time-of-week stamps (logs without a boot clock)."""
     t = np.full(nrec, np.nan)
     if "GPS" not in tables:
         return t
     seq, cols = tables["GPS"]
-    key = next((k for k in ("TimeMS", "Time", "GMS") if k in cols), None)
+    key = _gps_time_key(cols)
     if key is None:
         return t
     tow = cols[key] * 1e-3
@@ -250,7 +386,7 @@ def read_dataflash(path, data: bytes, *, text: bool) -> TelemetryLog:
     if text:
         tables, nrec = parse_text(data.decode("latin-1"), counters)
     else:
-        tables, nrec = parse_bin(data, counters)
+        tables, nrec = parse_bin(data, counters, notes)
     if counters.n_read == 0:
         kind = "text" if text else "binary"
         raise TelemetryError(f"{path}: no dataflash record could be read; expected an ArduPilot {kind} dataflash "
@@ -264,25 +400,30 @@ def read_dataflash(path, data: bytes, *, text: bool) -> TelemetryLog:
             counters.drop("bad_format", "PARM", len(next(iter(c.values()), ())))
     # no stream uses text: a numeric column that a damaged FMT record declares as text is as good as absent
     tables = {k: (seq, {c: v for c, v in cols.items() if v.dtype.kind != "S"}) for k, (seq, cols) in tables.items()}
-    # number the records the streams use 0..m-1, in log order
-    allseq = np.sort(np.concatenate([seq for seq, _ in tables.values()])) if tables else np.zeros(0, np.int64)
-    tables = {k: (np.searchsorted(allseq, seq), c) for k, (seq, c) in tables.items()}
-    nrec = len(allseq)
+    tables, nrec = _renumber(tables)
     t, boot = _record_times(tables, nrec)
+    kind, names = _kinds(tables, nrec)
+    vid = _content_ids(tables, nrec)
+    tow = _gps_week_stamps(tables, nrec)
     if not boot:
+        # GPS time never starts again: a record equal to an earlier one is a repeat wherever it is, and must go
+        # before its GPS stamp is taken for the clock (the shared repeat rule, on the GPS time of week)
+        rep = repeated_records(tow, kind, vid) >= 0
+        for name, (seq, _) in tables.items():
+            counters.drop("duplicate_record", name, int(rep[seq].sum()))
+        if rep.any():
+            tables = {k: (seq[~rep[seq]], {c: v[~rep[seq]] for c, v in cols.items()})
+                      for k, (seq, cols) in tables.items()}
+            tables, nrec = _renumber(tables)
+            kind, names = _kinds(tables, nrec)
         t = _gps_week_clock(tables, nrec, counters, notes)
         if not np.isfinite(t).any():
             raise TelemetryError(f"{path}: no clock in the log (no TimeUS/TimeMS and no GPS time of week); "
                                  "expected an ArduPilot dataflash log with a time base")
-    kind = np.zeros(nrec, np.int64)
-    names = {}
-    for k, (name, (seq, cols)) in enumerate(tables.items()):
-        inst = np.clip(_instance(cols, len(seq)), 0, 63)
-        kind[seq] = k * 64 + inst
-        for i in np.unique(inst).tolist():
-            names[k * 64 + i] = name
     fin = np.isfinite(t) if not boot else np.ones(nrec, bool)
-    clock = resolve_clock(np.where(fin, t, np.nan), kind, counters, names, strict=False)
+    # (with a boot clock, a GPS record's time of week, among its values, tells it apart from any other)
+    clock = resolve_clock(np.where(fin, t, np.nan), kind, counters, names, strict=False,
+                          values=vid if boot else None, distinct=np.isfinite(tow))
     if not boot:  # the interpolated times are the clock: records after its span have none either
         late = clock.keep & ~fin
         for name, (seq, _) in tables.items():

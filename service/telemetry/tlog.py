@@ -8,6 +8,8 @@ the vehicle's ``time_boot_ms`` / ``time_usec``; the tlog receive times (coarse a
 lone time ahead of its neighbours is a ``time_outlier``, one behind them a ``late_packet`` (the readers' rule,
 :func:`service.telemetry._common.time_outliers`).
 Messages without a vehicle time (VFR_HUD, RPM, WIND) take the time of the vehicle's latest timed message.
+A packet that repeats an earlier one (type, time, values and sequence number: a stretch recorded twice) is
+dropped as ``duplicate_record`` (:func:`service.telemetry._common.repeated_records`).
 
 Units (MAVLink common and ardupilotmega message definitions): ATTITUDE rad, rad/s; HIGHRES_IMU m/s^2,
 rad/s, hPa, degC; SCALED_IMU* and RAW_IMU (ArduPilot scales RAW_IMU like SCALED_IMU) milli-g and mrad/s;
@@ -225,7 +227,7 @@ def read_tlog(path, data: bytes, *, system_id=None) -> TelemetryLog:
         if name == "NAMED_VALUE_FLOAT":
             label = label_text(m.name)
             if label in CONTROL_NAMES:
-                rec.add("NVF:" + label, m.time_boot_ms * 1e-3, (m.value,), ("value",))
+                rec.add("NVF:" + label, m.time_boot_ms * 1e-3, (m.value,), ("value",), number=seq)
             continue
         spec = FIELDS.get(name)
         if spec is None:
@@ -233,7 +235,7 @@ def read_tlog(path, data: bytes, *, system_id=None) -> TelemetryLog:
         tfield, scale, fields = spec
         t = message_time(m, tfield, scale)
         row = tuple(getattr(m, f, 0) for f in fields)
-        rec.add(name, t, row, fields)
+        rec.add(name, t, row, fields, number=seq)  # a repeated packet has the sequence number of its original
     tables, segments = rec.finish(counters, strict=True)
     streams = _streams(tables, counters)
     return TelemetryLog(str(path), "tlog", vehicle, streams, params, segments, counters)
