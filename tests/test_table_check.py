@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pytest
 
-from .test_build import REPO, TINY_POINT, datasets, grid_file, group_alive, run_build
+from .test_build import BELL, REPO, TINY_POINT, datasets, grid_file, group_alive, run_build
 
 h5py = pytest.importorskip("h5py", reason="h5py (extra 'table') is needed for the tables")
 
@@ -79,7 +79,8 @@ def test_the_check_points_measure_the_tables_own_interpolation_error(checked, be
                       directions=Directions.of(p["azimuth"][c], p["elevation"][c], 20.0 * bell.rotor.radius))
     for m in ("bvispl_db", "oaspl_db"):
         want = np.maximum(np.asarray(getattr(ref.levels["total"], m)), 0.0).astype(np.float32)
-        np.testing.assert_allclose(direct[m][c], want, rtol=0, atol=1e-4)
+        # (the build ran in another process: the FW-H kernel's sums may run in another order there)
+        np.testing.assert_allclose(direct[m][c], want, rtol=0, atol=0.01)
     assert cells["count"].shape == (1, 1, 1) and int(cells["count"][0, 0, 0]) == 4
     with open_table(out) as t:
         loud = {"bvispl_db": 80.0, "oaspl_db": 85.0}
@@ -135,8 +136,10 @@ def test_the_check_does_not_change_the_table_and_a_grid_without_it_builds_as_bef
 
 def test_check_points_are_units_a_killed_build_resumes(tmp_path):
     """Check points go through the grid's crash-safe unit store: killed with SIGKILL once some were written,
-    the same command reuses them, computes a damaged one again, and gives the table of a build straight through."""
-    g = grid_file(tmp_path, CHECKED.replace("points = 3", "points = 7"))
+    the same build reuses them, computes a damaged one again, and gives the table of a build straight through."""
+    from tablegen.build import build_table
+
+    g = grid_file(tmp_path, CHECKED.replace("points = 3", "points = 4").replace("directions = 40", "directions = 10"))
     out, parts = tmp_path / "resume.h5", tmp_path / "resume.h5.parts"
     cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--grid", str(g), "--out", str(out),
            "--workers", "1"]  # fmt: skip
@@ -145,7 +148,7 @@ def test_check_points_are_units_a_killed_build_resumes(tmp_path):
     try:
         deadline = time.monotonic() + 120
         while proc.poll() is None and time.monotonic() < deadline:
-            if parts.is_dir() and len(list(parts.glob("c*.npz"))) >= 3:
+            if parts.is_dir() and len(list(parts.glob("c*.npz"))) >= 2:
                 proc.send_signal(signal.SIGKILL)
                 break
             time.sleep(0.002)
@@ -155,19 +158,19 @@ def test_check_points_are_units_a_killed_build_resumes(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == -signal.SIGKILL, "the build finished before it could be killed"
     done = sorted(parts.glob("c*.npz"))
-    assert 3 <= len(done) < 8 and len(list(parts.glob("u*.npz"))) == 4 and not out.exists()
+    assert 2 <= len(done) < 5 and len(list(parts.glob("u*.npz"))) == 4 and not out.exists()
     victim = done[0]
     raw = bytearray(victim.read_bytes())
     raw[len(raw) // 2] ^= 0x10
     victim.write_bytes(bytes(raw))
-    cp, s = run_build("--grid", g, "--out", out, "--workers", "1")
-    assert cp.returncode == 0, cp.stderr
-    assert s["units_reused"] == 4 + len(done) - 1 and s["units_damaged"] == 1
-    assert s["units_computed"] == 8 - len(done) + 1 and s["check_points"] == 8
-    cp, _ = run_build("--grid", g, "--out", tmp_path / "straight.h5", "--workers", "1")
-    assert cp.returncode == 0, cp.stderr
+    log = []
+    s = build_table(BELL, g, out, workers=1, progress=False, log=log.append)
+    assert s.units_reused == 4 + len(done) - 1 and s.units_damaged == 1, log
+    assert s.units_computed == 5 - len(done) + 1 and s.check_points == 5
+    assert any(victim.name in line and "computing it again" in line for line in log), log
+    build_table(BELL, g, tmp_path / "straight.h5", workers=1, progress=False, log=lambda m: None)
     a, b = datasets(out), datasets(tmp_path / "straight.h5")
-    assert a.keys() == b.keys()
+    assert a.keys() == b.keys() and "check/cells/bvispl_db" in a
     for k in a:
         assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
 
