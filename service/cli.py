@@ -286,10 +286,10 @@ def run_demo(args) -> int:
 
     table = Path(args.table) if args.table else out / "quick.h5"
     if args.table is None and not table.exists():
-        from tablegen.aircraft import load_aircraft
-        from tablegen.build import load_grid
+        from tablegen.files import read_toml
 
-        n = load_grid("quick", load_aircraft()).n_points
+        axes = read_toml("grid", Path(CONFIG_DIR) / "grids" / "quick.toml")[0].get("axes", {})
+        n = math.prod(len(v) for v in axes.values())  # the service's layer does not import the builder
         print(f"[1/3] building the quick table {table} ({n} points; resumable: run the demo again if stopped)",
               flush=True)  # fmt: skip
         tablegen("build", "--grid", "quick", "--out", str(table))
