@@ -295,8 +295,20 @@ def vatistas_segments_batched_baseline(points, starts, ends, gamma, core_radius,
     return out
 
 
+def filaments_baseline(points, nodes, gamma, core_radius, vatistas_n=2.0, backend="auto"):
+    """What the wake loads computed at commit 7ffb245 from the filaments: filament_segments (verbatim), reshaped
+    per azimuth, then :func:`vatistas_segments_batched_baseline`."""
+    nodes = np.asarray(nodes, dtype=float)
+    gamma = np.asarray(gamma, dtype=float)
+    starts, ends, seg_gamma = nodes[..., :-1, :], nodes[..., 1:, :], 0.5 * (gamma[..., :-1] + gamma[..., 1:])
+    n_psi = nodes.shape[0]
+    nseg = starts.shape[1] * starts.shape[2]
+    return vatistas_segments_batched_baseline(points, starts.reshape(n_psi, nseg, 3), ends.reshape(n_psi, nseg, 3),
+                                              seg_gamma.reshape(n_psi, nseg), core_radius, vatistas_n, backend)
+
+
 def swaps():
     """(module, attribute, frozen function) triples: the wake loads' Biot-Savart call of commit 7ffb245."""
     import tablegen.wake.loads as loads
 
-    return [(loads, "vatistas_segments_batched", vatistas_segments_batched_baseline)]
+    return [(loads, "vatistas_filaments_batched", filaments_baseline)]

@@ -143,9 +143,9 @@ class PointSettings:
 
     n_tau_thickness: int = 192
     n_t_thickness: int = 256
-    n_tau_loading: int = 192
+    n_tau_loading: int = 360
     n_t_loading: int = 256
-    n_tau_bvi: int = 384
+    n_tau_bvi: int = 360
     n_t_bvi: int = 1024
     n_span_thickness: int = 8
     n_span_loads: int = 24
@@ -159,6 +159,7 @@ class PointSettings:
     backend: str = "auto"
     method: str = "harmonic"
     thickness_quadrature: str = "gauss"
+    precision: str = "single"
 
     def __post_init__(self):
         for name in ("n_t_thickness", "n_t_loading", "n_t_bvi"):
@@ -196,6 +197,8 @@ class PointSettings:
             raise InputRangeError(f"point settings.backend: {self.backend!r}; expected 'auto', 'numba' or 'numpy'")
         if self.method not in ("harmonic", "time"):
             raise InputRangeError(f"point settings.method: {self.method!r}; expected 'harmonic' or 'time'")
+        if self.precision not in ("single", "double"):
+            raise InputRangeError(f"point settings.precision: {self.precision!r}; expected 'single' or 'double'")
         if self.thickness_quadrature not in ("gauss", "panels"):
             raise InputRangeError(f"point settings.thickness_quadrature: {self.thickness_quadrature!r}; expected "
                                   "'gauss' or 'panels'")  # fmt: skip
@@ -221,7 +224,7 @@ class PointSettings:
     def thickness_key(self) -> tuple:
         """What a reusable thickness field depends on (everything but the loads' settings)."""
         return (self.n_t_thickness, self.n_tau_thickness, self.n_span_thickness, self.n_chord, self.backend,
-                self.method, self.thickness_quadrature)
+                self.method, self.thickness_quadrature, self.precision)
 
 
 @dataclass(frozen=True)
@@ -393,7 +396,7 @@ def thickness_field(aircraft, condition, directions: Directions | None = None, s
     if settings.method == "harmonic":
         amp = rotor_harmonics(rotor, obs, None, thickness=True, medium=medium, n_bins=n_bins,
                               n_tau=settings.n_tau_thickness, n_chord=settings.n_chord, backend=settings.backend,
-                              **_quadrature(settings))  # fmt: skip
+                              precision=settings.precision, **_quadrature(settings))  # fmt: skip
         return ThicknessField(float(condition.mu), float(condition.alpha_tpp), directions, settings.thickness_key(),
                               None, amp["thickness"])  # fmt: skip
     res = rotor_noise(
@@ -527,7 +530,7 @@ def point_noise(
         amps.update(rotor_harmonics(
             loads_rotor, obs, loads, thickness=False, medium=medium, n_bins=n_bins,
             n_tau={name: getattr(settings, f"n_tau_{name}") for name in loads},
-            n_chord_loading=settings.n_chord_loading, backend=settings.backend,
+            n_chord_loading=settings.n_chord_loading, backend=settings.backend, precision=settings.precision,
         ))  # fmt: skip
     res = NoiseResult(observers=obs, bpf=loads_rotor.blade_passing_frequency,
                       revolution_frequency=1.0 / loads_rotor.period)  # fmt: skip

@@ -410,181 +410,213 @@ def _kernel_py(tau, geo, src, loading, xo, vo, c, period, periodic, t_start, dt,
 # --------------------------------------------------------------------------------------------------
 # harmonics of a periodic field (frequency domain; the table point)
 # --------------------------------------------------------------------------------------------------
-def _harm_thickness_py(tau, g, qq, x0, x1, x2, w0, w1, w2, aa, c, cinv, tb, wb, mracc):
-    """Thickness samples of one source point for one observer: reception time tb[k] and quadrature weight
-    wb[k] = p_k dt/dτ (the summed 1A terms times the Jacobian (1 − M_r)/(1 − M_o,r), module docstring)."""
-    for k in range(tau.shape[0]):
-        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, _ = _geometry(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv)
-        mracc[k] = mr if mr > mracc[k] else mracc[k]
-        tb[k] = tau[k] + tt
-        jac = 1.0 / (oi * (1.0 - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
-        wb[k] = (qq[0, k] + qq[1, k] * (mdr + nf) * oi) * aoi * jac
+# Source rows of the harmonic kernel (one (rows, n_tau) block per point), in the frame moving with the
+# observers (velocity V): Y = y − V τ (3), M (3), Ṁ = a/c (3), M², c − V·M, Y·V, |Y|², and the grid position
+# of τ_k (an integer, τ_k fold n_grid / P = k n_grid fold / n_tau mod n_grid); then the strengths.
+_H_Y, _H_M, _H_MD, _H_MSQ, _H_CVM, _H_YV, _H_YY, _H_KG, _N_HGEO = 0, 3, 6, 9, 10, 11, 12, 13, 14
+# Per-observer rows: X·V, s0 = √((X·V)² + (c² − V²)|X|²), and the integer and fractional parts of the grid
+# position of T0 = (X·V + s0)/(c² − V²), the retarded time of the frame's origin (the hub)
+_O_XV, _O_S0, _O_UI, _O_UF, _N_OBS = 0, 1, 2, 3, 4
+# Constants of the kernel's dtype: 1, 0, 1/6, 2/3, 1/2
+_H_CONST = (1.0, 0.0, 1.0 / 6.0, 2.0 / 3.0, 0.5)
 
 
-def _harm_loading_py(tau, g, ff, x0, x1, x2, w0, w1, w2, aa, c, cinv, tb, wb, mracc):
-    """Loading samples of one source point for one observer (as :func:`_harm_thickness_py`)."""
-    for k in range(tau.shape[0]):
-        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv = _geometry(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv)
-        mracc[k] = mr if mr > mracc[k] else mracc[k]
-        tb[k] = tau[k] + tt
-        fr = rh0 * ff[0, k] + rh1 * ff[1, k] + rh2 * ff[2, k]
-        fdr = rh0 * ff[3, k] + rh1 * ff[4, k] + rh2 * ff[5, k]
-        jac = 1.0 / (oi * (1.0 - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
-        wb[k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * aoi * jac
+def _harm_geometry_py(k, g, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one):
+    """Retarded-time geometry of sample k for an observer at X (moving with the sources' frame at V).
 
+    With d = X − Y, b = d·V = X·V − Y·V and s = √(b² + (c² − V²)|d|²), T = num/den is the root of the module
+    docstring; 1 − M_r = Z/(c num) with Z = (c − V·M) num − (d·M) den, and 1 − M_o,r = s/(c² T) (derived
+    here: c² T − b − V² T = s for either form of the root), so that the Jacobian dt/dτ =
+    (1 − M_r)/(1 − M_o,r) and the 1A factor 1/(r (1 − M_r)²) combine to c/(s (1 − M_r)): one division
+    v = 1/(num den Z s) gives 1/(num den) = Z s v, T, 1/T, 1/(1 − M_r) = c num² den s v and 1/s = num den Z v.
 
-def _spread_py(tb, wb, scale, n_grid, row):
-    """row[j] += wb[k] β3(j − u_k) with u_k = tb[k] scale mod n_grid (grid units).
-
-    β3 is the cubic cardinal B-spline (support 4 grid steps); its Fourier transform sinc⁴ is divided out
-    after the FFT of the row. ``row`` has n_grid + 3 entries: point j − 1 of the stencil of u_k is
-    row[j], the three entries past n_grid are the periodic wrap, folded back by the caller.
+    The phase: T − T0 relative to the hub's retarded time T0 = (X·V + s0)/(c² − V²), without cancellation
+    (derived here): s² − s0² = −Y·V (2 X·V − Y·V) + (c² − V²)(|Y|² − 2 X·Y) from small terms, so
+    s − s0 = (s² − s0²)/(s + s0) and T − T0 = (s − s0 − Y·V)/(c² − V²) (both roots are (b + s)/(c² − V²)).
+    In single precision this keeps the reception time to ~1e-9 s instead of the ~3e-8 s of rounding
+    τ + T ≈ 0.3 s, whose jitter leaked the loud first harmonics into the weak high ones (about 110 dB down).
+    Returns v = (T − T0) sc + uf0 (the grid position of τ + T minus the integer parts, see
+    :func:`_harm_stencils_py`), r̂ (3), M_r, 1/(1 − M_r), Ṁ_r, nf = (M_r − M²)/T, 1/T and the factor common to
+    every term, wf = c / (s (1 − M_r)) = dt/dτ / (r (1 − M_r)²). ``one`` is 1 in the samples' dtype.
     """
-    ginv = 1.0 / n_grid
-    for k in range(tb.shape[0]):
-        u = tb[k] * scale
-        u = u - n_grid * math.floor(u * ginv)
-        j = int(u)
-        j = j if j < n_grid else n_grid - 1  # u = n_grid exactly after rounding
-        x = u - j
-        om = 1.0 - x
-        x2 = x * x
-        w = wb[k]
-        b0 = om * om * om * (1.0 / 6.0)
-        b3 = x2 * x * (1.0 / 6.0)
-        b1 = (2.0 / 3.0) - x2 + 0.5 * x2 * x
-        b2 = 1.0 - b0 - b1 - b3
-        row[j] += w * b0
-        row[j + 1] += w * b1
-        row[j + 2] += w * b2
-        row[j + 3] += w * b3
-
-
-def _geometry32_py(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero):
-    """:func:`_geometry_py` in single precision (``one``, ``zero``: float32 constants, so that no literal
-    promotes a sample to double precision)."""
-    tk = tau[k]
-    d0 = x0 + w0 * tk - g[_G_Y, k]
-    d1 = x1 + w1 * tk - g[_G_Y + 1, k]
-    d2 = x2 + w2 * tk - g[_G_Y + 2, k]
-    m0 = g[_G_M, k]
-    m1 = g[_G_M + 1, k]
-    m2 = g[_G_M + 2, k]
-    b = d0 * w0 + d1 * w1 + d2 * w2
+    y0 = g[_H_Y, k]
+    y1 = g[_H_Y + 1, k]
+    y2 = g[_H_Y + 2, k]
+    d0 = x0 - y0
+    d1 = x1 - y1
+    d2 = x2 - y2
+    m0 = g[_H_M, k]
+    m1 = g[_H_M + 1, k]
+    m2 = g[_H_M + 2, k]
+    yv = g[_H_YV, k]
+    b = xv - yv
     dd = d0 * d0 + d1 * d1 + d2 * d2
     s = math.sqrt(b * b + aa * dd)
-    bpos = b >= zero
+    bpos = b >= 0.0
     num = b + s if bpos else dd
     den = aa if bpos else s - b
-    zz = (c - (w0 * m0 + w1 * m1 + w2 * m2)) * num - (d0 * m0 + d1 * m1 + d2 * m2) * den
+    zz = g[_H_CVM, k] * num - (d0 * m0 + d1 * m1 + d2 * m2) * den
     nd = num * den
-    vv = one / (nd * zz)
-    u = zz * vv
+    vv = one / (nd * zz * s)
+    u = zz * s * vv
     tt = num * num * u
     tinv = den * den * u
     rinv = tinv * cinv
-    oi = c * num * nd * vv
+    oi = c * num * nd * s * vv
+    sinv = nd * zz * vv
     rh0 = (d0 + w0 * tt) * rinv
     rh1 = (d1 + w1 * tt) * rinv
     rh2 = (d2 + w2 * tt) * rinv
     mr = rh0 * m0 + rh1 * m1 + rh2 * m2
-    mdr = rh0 * g[_G_MD, k] + rh1 * g[_G_MD + 1, k] + rh2 * g[_G_MD + 2, k]
-    aoi = rinv * oi * oi
-    nf = (mr - g[_G_MSQ, k]) * tinv
-    return tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv
+    mdr = rh0 * g[_H_MD, k] + rh1 * g[_H_MD + 1, k] + rh2 * g[_H_MD + 2, k]
+    nf = (mr - g[_H_MSQ, k]) * tinv
+    ds2 = aa * (g[_H_YY, k] - 2 * (x0 * y0 + x1 * y1 + x2 * y2)) - yv * (2 * xv - yv)
+    dt = (ds2 / (s + s0) - yv) * aainv
+    return dt * sc + uf0, rh0, rh1, rh2, mr, oi, mdr, nf, tinv, c * oi * sinv
 
 
-def _harm_thickness32_py(tau, g, qq, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero, tb, wb, mracc):
-    """:func:`_harm_thickness_py` in single precision."""
-    for k in range(tau.shape[0]):
-        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, _ = _geometry32(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c, cinv,
-                                                                  one, zero)  # fmt: skip
-        mracc[k] = mr if mr > mracc[k] else mracc[k]
-        tb[k] = tau[k] + tt
-        jac = one / (oi * (one - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
-        wb[k] = (qq[0, k] + qq[1, k] * (mdr + nf) * oi) * aoi * jac
+def _stencil_weights_py(v, kgk, ui0, ng, ginv, one, sixth, two3, half):
+    """Cubic B-spline weights of the stencil of one sample and its first row index j (module docstring)."""
+    fl = np.floor(v)
+    x = v - fl
+    m = fl + kgk + ui0
+    jf = m - ng * np.floor((m + half) * ginv)
+    om = one - x
+    xx = x * x
+    b0 = om * om * om * sixth
+    b3 = xx * x * sixth
+    b1 = two3 - xx + half * xx * x
+    return b0, b1, one - b0 - b1 - b3, b3, jf
 
 
-def _harm_loading32_py(tau, g, ff, x0, x1, x2, w0, w1, w2, aa, c, cinv, one, zero, tb, wb, mracc):
-    """:func:`_harm_loading_py` in single precision."""
-    for k in range(tau.shape[0]):
-        tt, rh0, rh1, rh2, mr, oi, mdr, aoi, nf, tinv = _geometry32(k, tau, g, x0, x1, x2, w0, w1, w2, aa, c,
-                                                                     cinv, one, zero)  # fmt: skip
-        mracc[k] = mr if mr > mracc[k] else mracc[k]
-        tb[k] = tau[k] + tt
+def _harm_stencils_py(bb, kg, ui0, ng, ginv, cst):
+    """Grid stencils of one source point, in place: on entry bb[0, k] = weight w and bb[4, k] = the fractional
+    grid position v of sample k (its reception time τ_k + T_k is at grid position u = kg[k] + ui0 + v, with
+    kg[k] and ui0 integers, :func:`_harm_geometry_py`); on exit bb[i, k] = w β3(j − 1 + i − u), i = 0..3, and
+    bb[4, k] = j (mod n_grid). With 9 rows, bb[5, k] holds the weight of a second source at the same samples
+    and rows 5..8 receive its stencil.
+
+    β3 is the cubic cardinal B-spline (support 4 grid steps); its Fourier transform sinc⁴ is divided out
+    after the FFT of the grid. Point j − 1 + i of the stencil is stored at row index j + i (the three
+    entries past n_grid are the periodic wrap, folded back by the caller). The integer parts are added
+    exactly (integers in the samples' dtype), so the fraction keeps the precision of v. A pass of its own
+    (and j held in the samples' dtype) keeps this loop and the integrand's vectorizable.
+    """
+    one, sixth, two3, half = cst[0], cst[2], cst[3], cst[4]
+    if bb.shape[0] > 5:
+        for k in range(bb.shape[1]):
+            b0, b1, b2, b3, jf = _stencil_weights(bb[4, k], kg[k], ui0, ng, ginv, one, sixth, two3, half)
+            w = bb[0, k]
+            bb[0, k] = w * b0
+            bb[1, k] = w * b1
+            bb[2, k] = w * b2
+            bb[3, k] = w * b3
+            w = bb[5, k]
+            bb[5, k] = w * b0
+            bb[6, k] = w * b1
+            bb[7, k] = w * b2
+            bb[8, k] = w * b3
+            bb[4, k] = jf
+    else:
+        for k in range(bb.shape[1]):
+            b0, b1, b2, b3, jf = _stencil_weights(bb[4, k], kg[k], ui0, ng, ginv, one, sixth, two3, half)
+            w = bb[0, k]
+            bb[0, k] = w * b0
+            bb[1, k] = w * b1
+            bb[2, k] = w * b2
+            bb[3, k] = w * b3
+            bb[4, k] = jf
+
+
+def _harm_thickness_py(n_k, g, qq, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb):
+    """Thickness samples of one source point for one observer: bb[0, k] = the summed 1A terms times dt/dτ,
+    bb[4, k] = its fractional grid position (the loop vectorizes)."""
+    for k in range(n_k):
+        v, _, _, _, _, oi, mdr, nf, _, wf = _harm_geometry(k, g, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c,
+                                                            cinv, sc, uf0, one)  # fmt: skip
+        bb[0, k] = (qq[0, k] + qq[1, k] * (mdr + nf) * oi) * wf
+        bb[4, k] = v
+
+
+def _harm_loading_py(n_k, g, ff, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb):
+    """Loading samples of one source point for one observer (as :func:`_harm_thickness_py`)."""
+    for k in range(n_k):
+        v, rh0, rh1, rh2, _, oi, mdr, nf, tinv, wf = _harm_geometry(k, g, x0, x1, x2, xv, s0, w0, w1, w2, aa,
+                                                                    aainv, c, cinv, sc, uf0, one)  # fmt: skip
         fr = rh0 * ff[0, k] + rh1 * ff[1, k] + rh2 * ff[2, k]
         fdr = rh0 * ff[3, k] + rh1 * ff[4, k] + rh2 * ff[5, k]
-        jac = one / (oi * (one - (rh0 * w0 + rh1 * w1 + rh2 * w2) * cinv))
-        wb[k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * aoi * jac
+        bb[0, k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * wf
+        bb[4, k] = v
 
 
-def _harm_kernel32_py(tau, geo, src, loading, xo, vo, c, scale, grid, mr_max):
-    """:func:`_harm_kernel_py` with the samples in single precision (float32 inputs, float64 grid)."""
+def _harm_loading2_py(n_k, g, ff, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb):
+    """Two loading sources at the same points and samples (``ff`` rows 0-6 and 7-13): the geometry once,
+    the weights in bb[0] and bb[5] (:func:`_harm_stencils_py`)."""
+    for k in range(n_k):
+        v, rh0, rh1, rh2, _, oi, mdr, nf, tinv, wf = _harm_geometry(k, g, x0, x1, x2, xv, s0, w0, w1, w2, aa,
+                                                                    aainv, c, cinv, sc, uf0, one)  # fmt: skip
+        fr = rh0 * ff[0, k] + rh1 * ff[1, k] + rh2 * ff[2, k]
+        fdr = rh0 * ff[3, k] + rh1 * ff[4, k] + rh2 * ff[5, k]
+        bb[0, k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[6, k]) * tinv) * wf
+        fr = rh0 * ff[7, k] + rh1 * ff[8, k] + rh2 * ff[9, k]
+        fdr = rh0 * ff[10, k] + rh1 * ff[11, k] + rh2 * ff[12, k]
+        bb[5, k] = (fdr + fr * (mdr + nf) * oi + (fr - ff[13, k]) * tinv) * wf
+        bb[4, k] = v
+
+
+def _scatter_py(bb, row):
+    """row[j + i, s] += bb[i + 5 s, k], j = bb[4, k]: the stencils of one source point (and of a second source
+    at the same samples, s = 1) added to an observer's grid (double)."""
+    if bb.shape[0] > 5:
+        for k in range(bb.shape[1]):
+            j = int(bb[4, k])
+            row[j, 0] += bb[0, k]
+            row[j, 1] += bb[5, k]
+            row[j + 1, 0] += bb[1, k]
+            row[j + 1, 1] += bb[6, k]
+            row[j + 2, 0] += bb[2, k]
+            row[j + 2, 1] += bb[7, k]
+            row[j + 3, 0] += bb[3, k]
+            row[j + 3, 1] += bb[8, k]
+    else:
+        for k in range(bb.shape[1]):
+            j = int(bb[4, k])
+            row[j, 0] += bb[0, k]
+            row[j + 1, 0] += bb[1, k]
+            row[j + 2, 0] += bb[2, k]
+            row[j + 3, 0] += bb[3, k]
+
+
+def _harm_kernel_py(geo, src, loading, xo, oaux, vel, c, sc, ng, ginv, cst, grid):
+    """Grids of every observer (``grid`` (n_obs, n_grid + 3, n_sources), double) from the sources, computed in
+    the dtype of ``geo`` / ``cst``; two loading sources at the same samples share the geometry."""
     n_o = xo.shape[0]
     n_p = geo.shape[0]
-    n_k = tau.shape[0]
-    n_grid = grid.shape[1] - 3
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
+    n_k = geo.shape[2]
+    w0, w1, w2 = vel[0], vel[1], vel[2]
+    aa = c * c - (w0 * w0 + w1 * w1 + w2 * w2)
+    one = cst[0]
+    aainv = one / aa
     cinv = one / c
     n_blk = (n_o + _OBS_BLOCK - 1) // _OBS_BLOCK
     for blk in prange(n_blk):
         o_lo = blk * _OBS_BLOCK
         o_hi = min(n_o, o_lo + _OBS_BLOCK)
-        tb = np.empty(n_k, dtype=np.float32)
-        wb = np.empty(n_k, dtype=np.float32)
-        mracc = np.full((_OBS_BLOCK, n_k), np.float32(-1e30))
+        bb = np.empty((5 if grid.shape[2] == 1 else 9, n_k), dtype=cst.dtype)
         for p in range(n_p):
             g = geo[p]
             ss = src[p]
             for o in range(o_lo, o_hi):
-                w0, w1, w2 = vo[o, 0], vo[o, 1], vo[o, 2]
-                aa = c * c - (w0 * w0 + w1 * w1 + w2 * w2)
-                ma = mracc[o - o_lo]
-                if loading:
-                    _harm_loading32(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, one, zero,
-                                    tb, wb, ma)  # fmt: skip
+                x0, x1, x2 = xo[o, 0], xo[o, 1], xo[o, 2]
+                xv, s0, uf0 = oaux[o, _O_XV], oaux[o, _O_S0], oaux[o, _O_UF]
+                if loading and grid.shape[2] == 2:
+                    _harm_loading2(n_k, g, ss, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb)
+                elif loading:
+                    _harm_loading(n_k, g, ss, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb)
                 else:
-                    _harm_thickness32(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, one, zero,
-                                      tb, wb, ma)  # fmt: skip
-                _spread(tb, wb, scale, n_grid, grid[o])
-        for o in range(o_lo, o_hi):
-            mx = -1e300
-            for k in range(n_k):
-                mx = max(mx, mracc[o - o_lo, k])
-            mr_max[o] = mx
-
-
-def _harm_kernel_py(tau, geo, src, loading, xo, vo, c, scale, grid, mr_max):
-    n_o = xo.shape[0]
-    n_p = geo.shape[0]
-    n_k = tau.shape[0]
-    n_grid = grid.shape[1] - 3
-    cinv = 1.0 / c
-    n_blk = (n_o + _OBS_BLOCK - 1) // _OBS_BLOCK
-    for blk in prange(n_blk):
-        o_lo = blk * _OBS_BLOCK
-        o_hi = min(n_o, o_lo + _OBS_BLOCK)
-        tb = np.empty(n_k)
-        wb = np.empty(n_k)
-        mracc = np.full((_OBS_BLOCK, n_k), -1e300)
-        for p in range(n_p):
-            g = geo[p]
-            ss = src[p]
-            for o in range(o_lo, o_hi):
-                w0, w1, w2 = vo[o, 0], vo[o, 1], vo[o, 2]
-                aa = c * c - (w0 * w0 + w1 * w1 + w2 * w2)
-                ma = mracc[o - o_lo]
-                if loading:
-                    _harm_loading(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, tb, wb, ma)
-                else:
-                    _harm_thickness(tau, g, ss, xo[o, 0], xo[o, 1], xo[o, 2], w0, w1, w2, aa, c, cinv, tb, wb, ma)
-                _spread(tb, wb, scale, n_grid, grid[o])
-        for o in range(o_lo, o_hi):
-            mx = -1e300
-            for k in range(n_k):
-                mx = max(mx, mracc[o - o_lo, k])
-            mr_max[o] = mx
+                    _harm_thickness(n_k, g, ss, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, sc, uf0, one, bb)
+                _harm_stencils(bb, g[_H_KG], oaux[o, _O_UI], ng, ginv, cst)
+                _scatter(bb, grid[o])
 
 
 if HAVE_NUMBA:
@@ -597,16 +629,16 @@ if HAVE_NUMBA:
     _mark = numba.njit(**_JIT)(_mark_py)
     _evaluate = numba.njit(**_JIT)(_evaluate_py)
     _kernel = numba.njit(parallel=True, **_JIT)(_kernel_py)
+    _harm_geometry = numba.njit(inline="always", **_JIT)(_harm_geometry_py)
+    _stencil_weights = numba.njit(inline="always", **_JIT)(_stencil_weights_py)
+    _harm_stencils = numba.njit(**_JIT)(_harm_stencils_py)
+    _harm_loading2 = numba.njit(**_JIT)(_harm_loading2_py)
     _harm_thickness = numba.njit(**_JIT)(_harm_thickness_py)
     _harm_loading = numba.njit(**_JIT)(_harm_loading_py)
-    _spread = numba.njit(**_JIT)(_spread_py)
+    _scatter = numba.njit(**_JIT)(_scatter_py)
     _harm_kernel = numba.njit(parallel=True, **_JIT)(_harm_kernel_py)
-    _geometry32 = numba.njit(inline="always", **_JIT)(_geometry32_py)
-    _harm_thickness32 = numba.njit(**_JIT)(_harm_thickness32_py)
-    _harm_loading32 = numba.njit(**_JIT)(_harm_loading32_py)
-    _harm_kernel32 = numba.njit(parallel=True, **_JIT)(_harm_kernel32_py)
 else:  # pragma: no cover
-    _kernel = _harm_kernel = _harm_kernel32 = None
+    _kernel = _harm_kernel = None
 
 
 def _pack(c, v, a, y, q, q_dot, force, force_dot):
@@ -629,6 +661,54 @@ def _pack(c, v, a, y, q, q_dot, force, force_dot):
         ld[:, 3:6] = np.moveaxis(np.asarray(force_dot, float), 2, 1) / (_FOUR_PI * c)
         ld[:, 6] = np.einsum("pki,pki->pk", f, v) / c
     return geo, thk, ld
+
+
+def _pack_harmonic(c, vel, tau, v, a, y, q, q_dot, force, force_dot, kgrid, dtype):
+    """Source rows of the harmonic kernel (``_H_*``) in the frame moving at ``vel``, and the strengths.
+
+    ``kgrid`` (n_tau,) integers: the grid position of each source time.
+    """
+    n_p, n_k = y.shape[:2]
+    geo = np.empty((n_p, _N_HGEO, n_k))
+    yr = y - vel * tau[None, :, None]
+    geo[:, _H_Y : _H_Y + 3] = np.moveaxis(yr, 2, 1)
+    geo[:, _H_M : _H_M + 3] = np.moveaxis(v, 2, 1) / c
+    geo[:, _H_MD : _H_MD + 3] = np.moveaxis(a, 2, 1) / c
+    geo[:, _H_MSQ] = np.einsum("pki,pki->pk", v, v) / (c * c)
+    geo[:, _H_CVM] = c - np.einsum("pki,i->pk", v, vel) / c
+    geo[:, _H_YV] = np.einsum("pki,i->pk", yr, vel)
+    geo[:, _H_YY] = np.einsum("pki,pki->pk", yr, yr)
+    geo[:, _H_KG] = kgrid
+    thk = ld = None
+    if q is not None:
+        thk = np.empty((n_p, _N_THK, n_k))
+        thk[:, 0] = np.asarray(q_dot, float) / _FOUR_PI
+        thk[:, 1] = np.asarray(q, float) / _FOUR_PI
+        thk = thk.astype(dtype)
+    if force is not None:
+        forces, dots = (force, force_dot) if isinstance(force, tuple) else ((force,), (force_dot,))
+        ld = np.empty((n_p, _N_LD * len(forces), n_k))
+        for i, (fo, fd) in enumerate(zip(forces, dots, strict=True)):
+            f = np.asarray(fo, float) / (_FOUR_PI * c)
+            ld[:, _N_LD * i : _N_LD * i + 3] = np.moveaxis(f, 2, 1)
+            ld[:, _N_LD * i + 3 : _N_LD * i + 6] = np.moveaxis(np.asarray(fd, float), 2, 1) / (_FOUR_PI * c)
+            ld[:, _N_LD * i + 6] = np.einsum("pki,pki->pk", f, v) / c
+        ld = ld.astype(dtype)
+    return geo.astype(dtype), thk, ld
+
+
+def _observer_rows(xo, vel, c, sc, n_grid):
+    """Per-observer rows (``_O_*``): X·V, s0, and the grid position of the hub's retarded time T0 (double)."""
+    aa = c * c - float(vel @ vel)
+    xv = xo @ vel
+    s0 = np.sqrt(xv * xv + aa * np.einsum("oi,oi->o", xo, xo))
+    u0 = np.mod((xv + s0) / aa * sc, n_grid)
+    out = np.empty((xo.shape[0], _N_OBS))
+    out[:, _O_XV] = xv
+    out[:, _O_S0] = s0
+    out[:, _O_UI] = np.floor(u0)
+    out[:, _O_UF] = u0 - np.floor(u0)
+    return out
 
 
 def radiate(
@@ -742,21 +822,20 @@ def radiate(
     return out, mr_max
 
 
-#: Spreading grid of :func:`radiate_harmonics`: at least this many points per harmonic kept (a power of 2).
+#: Spreading grid of :func:`radiate_harmonics`: at least this many points per harmonic kept.
 _GRID_PER_HARMONIC = 12
 
 
 def _harmonics_numpy(tau, y, v, a, q, qd, f, fd, xo, vo, c, scale_t, n_h, chunk=2_000_000):
-    """Reference: the trapezoidal sums Σ_k p_k (dt/dτ)_k e^{−i h θ_k}, θ_k = scale_t t_k, by direct evaluation."""
+    """Reference: the trapezoidal sums Σ_k p_k (dt/dτ)_k e^{−i h θ_k}, θ_k = scale_t t_k, by direct evaluation
+    (the textbook forms of :func:`_integrand_numpy`, the Jacobian from r̂: (1 − M_r)/(1 − M_o,r))."""
     n_o, n_p, n_k = xo.shape[0], y.shape[0], tau.size
     out = np.zeros((n_o, n_h + 1), dtype=complex)
-    mr_max = np.full(n_o, -np.inf)
     h = np.arange(n_h + 1)
     per_obs = max(1, int(chunk // max(1, n_p * n_k * (n_h + 1) // 8)))
     for o0 in range(0, n_o, per_obs):
         sl = slice(o0, min(n_o, o0 + per_obs))
-        tr, terms, mrm = _integrand_numpy(tau, y, v, a, q, qd, f, fd, xo[sl], vo[sl], c, False)
-        mr_max[sl] = mrm
+        tr, terms, _ = _integrand_numpy(tau, y, v, a, q, qd, f, fd, xo[sl], vo[sl], c, False)
         d = xo[sl, None, None, :] + vo[sl, None, None, :] * tau[None, None, :, None] - y[None]
         rv = d + vo[sl, None, None, :] * (tr - tau)[..., None]
         rh = rv / np.linalg.norm(rv, axis=-1, keepdims=True)
@@ -765,7 +844,7 @@ def _harmonics_numpy(tau, y, v, a, q, qd, f, fd, xo, vo, c, scale_t, n_h, chunk=
         w = terms[0] * (1.0 - mr) / (1.0 - mor)
         ph = np.exp(-1j * (scale_t * tr)[..., None] * h)
         out[sl] = np.einsum("opk,opkh->oh", w, ph)
-    return out, mr_max
+    return out
 
 
 def radiate_harmonics(
@@ -790,13 +869,18 @@ def radiate_harmonics(
 
     The frequency-domain counterpart of :func:`radiate` in its periodic mode (module docstring,
     "Harmonics"): the same 1A integrand p_k at the same source samples, but instead of interpolating the
-    samples onto an observer-time grid, the Fourier integral is taken in source time.
+    samples onto an observer-time grid, the Fourier integral of one period is taken in source time.
 
     Parameters
     ----------
-    tau, y, v, a, observers, speed_of_sound, q, q_dot, force, force_dot
-        As in :func:`radiate`; ``tau`` must be uniform over one period and the motion periodic in the
-        observers' frame (observers moving with the hub).
+    tau, y, v, a, speed_of_sound, q, q_dot, force, force_dot
+        As in :func:`radiate`; ``tau`` uniform over one period, the motion periodic in the observers' frame.
+        ``force`` and ``force_dot`` may be tuples of two arrays: two loading sources at the same points and
+        samples (e.g. the low-frequency loading and the bvi increment), radiated with one geometry; the
+        result is then a list of two coefficient arrays.
+    observers : Observers
+        Every observer moves with the same velocity V, that of the sources' frame (the hub:
+        ``hub_observers``), |V| < c.
     period : float
         P [s].
     n_harmonics : int
@@ -806,8 +890,8 @@ def radiate_harmonics(
         shortcut: the sources of blade 0 with fold = N_b give the whole rotor's coefficients at the BPF
         harmonics).
     backend : {"auto", "numba", "numpy"}
-        "numba": cubic B-spline spreading onto a uniform grid and an FFT (relative error ~1e-5, tests);
-        "numpy": the same sums evaluated directly (the reference).
+        "numba": cubic B-spline spreading onto a uniform grid and an FFT; "numpy": the same sums evaluated
+        directly (the reference). They agree to ~2e-5 of the largest coefficient (tests).
     precision : {"single", "double"}
         Arithmetic of the compiled kernel's samples (the spreading grid and the FFT are double precision
         either way; module docstring, "Harmonics").
@@ -817,7 +901,9 @@ def radiate_harmonics(
     coef : (n_obs, n_harmonics + 1) complex
         c_h = (1/P) ∫_0^P p_fold(t) e^{−2πi fold h t / P} dt [Pa], p_fold(t) = Σ_{b<fold} p(t + bP/fold): the
         bin-amplitude convention of an FFT of one revolution divided by its sample count (bin fold h).
-    mr_max : (n_obs,) largest relative Mach number M_r over all sources and source times
+
+    The relative Mach number M_r = r̂·M is at most |M| (r̂ is a unit vector), so the check |M| < 1 of the
+    sources covers the singularity M_r = 1 of Formulation 1A.
     """
     c = float(speed_of_sound)
     tau = np.ascontiguousarray(tau, dtype=float)
@@ -828,9 +914,15 @@ def radiate_harmonics(
     vo = np.ascontiguousarray(observers.velocity, dtype=float)
     n_h = int(n_harmonics)
     fold = int(fold)
-    if n_h < 0 or fold < 1:
-        raise InputRangeError(f"radiate_harmonics: n_harmonics {n_harmonics!r}, fold {fold!r}; expected >= 0 and >= 1")
-    if np.any(np.einsum("oi,oi->o", vo, vo) >= c * c):
+    n_k = tau.size
+    if n_h < 0 or fold < 1 or n_k < 4:
+        raise InputRangeError(f"radiate_harmonics: n_harmonics {n_harmonics!r}, fold {fold!r}, {n_k} source times; "
+                              "expected n_harmonics >= 0, fold >= 1 and at least 4 source times")  # fmt: skip
+    vel = vo[0] if vo.size else np.zeros(3)
+    if np.any(np.abs(vo - vel) > 1e-9 * (1.0 + np.abs(vel))):
+        raise InputRangeError("radiate_harmonics: observers with different velocities; expected observers "
+                              "moving together with the sources' frame (e.g. hub_observers)")  # fmt: skip
+    if float(vel @ vel) >= c * c:
         raise InputRangeError("observer velocity: supersonic or sonic; expected |V| < speed of sound")
     mach = np.sqrt(np.einsum("pki,pki->pk", v, v)).max() / c if v.size else 0.0
     if mach >= 1.0:
@@ -844,45 +936,47 @@ def radiate_harmonics(
         raise InputRangeError("backend: 'numba' requested but numba is not installed (extra 'fast')")
     if backend not in ("numba", "numpy"):
         raise InputRangeError(f"backend: {backend!r}; expected 'auto', 'numba' or 'numpy'")
-    n_k = tau.size
-    scale_t = 2.0 * np.pi * fold / float(period)  # phase θ = scale_t t of the folded period's first harmonic
+    if precision not in ("single", "double"):
+        raise InputRangeError(f"precision: {precision!r}; expected 'single' or 'double'")
+    pair = isinstance(force, tuple)
+    if pair and (len(force) != 2 or not isinstance(force_dot, tuple) or len(force_dot) != 2 or q is not None):
+        raise InputRangeError("radiate_harmonics: force as a tuple: expected two loading sources (force and "
+                              "force_dot tuples of two arrays) and no thickness source")  # fmt: skip
     if backend == "numpy":
-        coef, mr_max = _harmonics_numpy(
-            tau, y, v, a,
-            None if q is None else np.asarray(q, float), None if q is None else np.asarray(q_dot, float),
-            None if force is None else np.asarray(force, float),
-            None if force is None else np.asarray(force_dot, float), xo, vo, c, scale_t, n_h,
-        )  # fmt: skip
-    else:
-        # grid: a multiple of the samples per folded period L = n_tau / fold (when the sample phases are
-        # uniform the trapezoidal sums are L-periodic in h, and the spline's aliases h + n n_grid then fall
-        # on h itself instead of on another, maybe much louder, harmonic) with >= 12 points per harmonic
-        per = n_k // fold if n_k % fold == 0 else n_k
-        n_grid = per * max(1, math.ceil(_GRID_PER_HARMONIC * (n_h + 1) / per))
-        grid = np.zeros((xo.shape[0], n_grid + 3))
-        mr_max = np.full(xo.shape[0], -np.inf)
-        if precision not in ("single", "double"):
-            raise InputRangeError(f"precision: {precision!r}; expected 'single' or 'double'")
-        geo, thk, ld = _pack(c, v, a, y, q, q_dot, force, force_dot)
-        dtype, kernel = (np.float32, _harm_kernel32) if precision == "single" else (np.float64, _harm_kernel)
-        for src in (thk, ld):
-            if src is None:
-                continue
-            mr = np.empty(xo.shape[0])
-            kernel(tau.astype(dtype), geo.astype(dtype), src.astype(dtype), src is ld, xo.astype(dtype),
-                   vo.astype(dtype), dtype(c), fold * n_grid / float(period), grid, mr)  # fmt: skip
-            mr_max = np.maximum(mr_max, mr)
-        grid[:, :3] += grid[:, n_grid:]
-        # stencil point j - 1 is stored at j: row index i holds grid point i - 1, a phase shift of one step
-        h = np.arange(n_h + 1)
-        shift = np.exp(2j * np.pi * h / n_grid)
-        coef = np.fft.rfft(grid[:, :n_grid], axis=-1)[:, : n_h + 1] * shift / np.sinc(h / n_grid) ** 4
-    coef *= fold / n_k
-    bad = np.nonzero(mr_max >= 1.0)[0]
-    if bad.size:
-        o = int(bad[0])
-        raise InputRangeError(
-            f"relative Mach number: M_r = {mr_max[o]:.3f} >= 1 for observer {o} at {xo[o]} m; "
-            "expected subsonic sources (M_r < 1): Formulation 1A is singular at M_r = 1"
-        )
-    return coef, mr_max
+        def one_source(f, fd):
+            return _harmonics_numpy(
+                tau, y, v, a,
+                None if q is None else np.asarray(q, float), None if q is None else np.asarray(q_dot, float),
+                None if f is None else np.asarray(f, float), None if f is None else np.asarray(fd, float), xo, vo,
+                c, 2.0 * np.pi * fold / float(period), n_h,
+            ) * (fold / n_k)  # fmt: skip
+
+        if pair:
+            return [one_source(f, fd) for f, fd in zip(force, force_dot, strict=True)]
+        return one_source(force, force_dot)
+    # grid: a multiple of the samples per folded period L = n_tau / fold (when the sample phases are uniform
+    # the trapezoidal sums are L-periodic in h, and the spline's aliases h + n n_grid then fall on h itself
+    # instead of on another, maybe much louder, harmonic) with >= 12 points per harmonic
+    per = n_k // fold if n_k % fold == 0 else n_k
+    n_grid = per * max(1, math.ceil(_GRID_PER_HARMONIC * (n_h + 1) / per))
+    n_src = 2 if pair else 1
+    if q is not None and force is not None:
+        n_src = 1  # thickness and loading add into one grid (two passes)
+    grid = np.zeros((xo.shape[0], n_grid + 3, n_src))
+    dtype = np.float32 if precision == "single" else np.float64
+    sc = fold * n_grid / float(period)  # grid steps per second
+    # grid position of tau_k: k n_grid fold / n_tau, an integer (n_grid is a multiple of n_tau / fold)
+    kgrid = np.mod(np.arange(n_k) * (n_grid * fold // n_k), n_grid).astype(float)
+    geo, thk, ld = _pack_harmonic(c, vel, tau, v, a, y, q, q_dot, force, force_dot, kgrid, dtype)
+    oaux = _observer_rows(xo, vel, c, sc, n_grid).astype(dtype)
+    cst = np.array(_H_CONST, dtype=dtype)
+    for src in (thk, ld):
+        if src is not None:
+            _harm_kernel(geo, src, src is ld, xo.astype(dtype), oaux, vel.astype(dtype), dtype(c), dtype(sc),
+                         dtype(n_grid), dtype(1.0 / n_grid), cst, grid)  # fmt: skip
+    grid[:, :3] += grid[:, n_grid:]
+    # row index i holds grid point i - 1: a phase shift of one grid step; the spline's transform divided out
+    h = np.arange(n_h + 1)
+    factor = np.exp(2j * np.pi * h / n_grid) / np.sinc(h / n_grid) ** 4 * (fold / n_k)
+    coefs = [np.fft.rfft(grid[:, :n_grid, i], axis=-1)[:, : n_h + 1] * factor for i in range(n_src)]
+    return coefs if pair else coefs[0]

@@ -853,6 +853,7 @@ def rotor_harmonics(
     backend: str = "auto",
     thickness_quadrature: str = "panels",
     n_span_thickness: int | None = None,
+    precision: str = "single",
 ) -> dict:
     """Complex harmonic amplitudes of each source at observers moving with the hub (frequency domain).
 
@@ -872,6 +873,8 @@ def rotor_harmonics(
         "panels": flat panels on the blade's strips; "gauss": the Gauss-Legendre surface rule with
         ``n_chord`` chordwise nodes per side and ``n_span_thickness`` spanwise nodes
         (:func:`tablegen.acoustics.geometry.surface_quadrature`).
+    precision : {"single", "double"}
+        Arithmetic of the compiled kernel's samples (:func:`tablegen.acoustics.fwh.radiate_harmonics`).
 
     Returns
     -------
@@ -900,7 +903,7 @@ def rotor_harmonics(
         _prepare(rotor, observers, n, None, None)
     n_bins = int(n_bins)
     nb = rotor.n_blades
-    out = {}
+    jobs = []  # (labels, source set, symmetric)
     for label in labels:
         n = counts[label]
         symmetric = label == "thickness" or load_dict[label].array.shape[0] == 1
@@ -909,13 +912,25 @@ def rotor_harmonics(
             sset = _thickness_set(rotor, medium, n, n_chord, blades, thickness_quadrature, n_span_thickness)
         else:
             sset = _loading_set(rotor, load_dict[label], n, n_chord_loading, blades, load_derivative)
+        partner = next((j for j in jobs if len(j[0]) == 1 and j[0][0] != "thickness" and label != "thickness"
+                        and j[2] == symmetric and j[1].tau.size == sset.tau.size and np.array_equal(j[1].y, sset.y)),
+                       None)  # fmt: skip
+        if partner is None:
+            jobs.append(([label], sset, symmetric))
+        else:  # two load histories at the same points and samples: one geometry (radiate_harmonics' pair)
+            partner[0].append(label)
+            partner[1].f = (partner[1].f, sset.f)
+            partner[1].fd = (partner[1].fd, sset.fd)
+    out = {}
+    for names, sset, symmetric in jobs:
         fold = nb if symmetric else 1
-        coef, _ = radiate_harmonics(
+        coef = radiate_harmonics(
             sset.tau, sset.y, sset.v, sset.a, observers, medium.speed_of_sound, q=sset.q, q_dot=sset.qd,
             force=sset.f, force_dot=sset.fd, period=rotor.period, n_harmonics=n_bins // fold, fold=fold,
-            backend=backend,
+            backend=backend, precision=precision,
         )  # fmt: skip
-        amp = np.zeros((len(observers), n_bins + 1), dtype=complex)
-        amp[:, ::fold] = coef
-        out[label] = amp
+        for label, cf in zip(names, coef if len(names) == 2 else [coef], strict=True):
+            amp = np.zeros((len(observers), n_bins + 1), dtype=complex)
+            amp[:, ::fold] = cf
+            out[label] = amp
     return out

@@ -198,60 +198,87 @@ def _get_numba_kernel():
     return _numba_kernel
 
 
-def _batched_py(p, seg, n_exp, out):
-    """Induced velocity of every batch (loop over batches and points, SIMD over segments).
+def _points_py(p, sg, n_exp, out):
+    """Induced velocity at the points p (P, 3) of the segments sg (11, S) (SIMD over the segments).
 
-    ``seg`` is (B, 11, S): start (3), end (3), r0 = end - start (3), |r0|^2 r_c^2, Gamma / 4 pi, contiguous
-    over the segments; ``n_exp`` 1 (Scully) or 2 (Bagai-Leishman). Same formulas as the scalar kernel,
-    rewritten with one division per pair: (r0.r1/|r1| - r0.r2/|r2|) / den = (r0.r1 |r2| - r0.r2 |r1|) /
-    (|r1| |r2| den); the sum over segments is reassociated (SIMD), which changes it at round-off only.
+    ``sg`` rows: start (3), end (3), r0 = end - start (3), |r0|^2 r_c^2, Gamma / 4 pi, contiguous over the
+    segments; ``n_exp`` 1 (Scully) or 2 (Bagai-Leishman). Same formulas as the scalar kernel, rewritten with
+    one division per pair: (r0.r1/|r1| - r0.r2/|r2|) / den = (r0.r1 |r2| - r0.r2 |r1|) / (|r1| |r2| den);
+    the sum over segments is reassociated (SIMD), which changes it at round-off only.
     """
-    n_b, n_p = p.shape[0], p.shape[1]
-    n_s = seg.shape[2]
+    n_s = sg.shape[1]
+    for i in range(p.shape[0]):
+        px = p[i, 0]
+        py = p[i, 1]
+        pz = p[i, 2]
+        vx = 0.0
+        vy = 0.0
+        vz = 0.0
+        for j in range(n_s):
+            r1x = px - sg[0, j]
+            r1y = py - sg[1, j]
+            r1z = pz - sg[2, j]
+            r2x = px - sg[3, j]
+            r2y = py - sg[4, j]
+            r2z = pz - sg[5, j]
+            cx = r1y * r2z - r1z * r2y
+            cy = r1z * r2x - r1x * r2z
+            cz = r1x * r2y - r1y * r2x
+            c2 = cx * cx + cy * cy + cz * cz
+            n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
+            n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
+            n1 = n1 if n1 > 1e-300 else 1e-300
+            n2 = n2 if n2 > 1e-300 else 1e-300
+            num = (sg[6, j] * r1x + sg[7, j] * r1y + sg[8, j] * r1z) * n2 \
+                - (sg[6, j] * r2x + sg[7, j] * r2y + sg[8, j] * r2z) * n1
+            core2 = sg[9, j]
+            den = core2 + c2 if n_exp == 1 else math.sqrt(core2 * core2 + c2 * c2)
+            f = sg[10, j] * num / (n1 * n2 * den) if den > 0.0 else 0.0
+            vx += f * cx
+            vy += f * cy
+            vz += f * cz
+        out[i, 0] = vx
+        out[i, 1] = vy
+        out[i, 2] = vz
+
+
+def _batched_py(p, seg, n_exp, out):
+    """:func:`_points_py` for every batch: p (B, P, 3), seg (B, 11, S), out (B, P, 3)."""
+    for b in range(p.shape[0]):
+        _points(p[b], seg[b], n_exp, out[b])
+
+
+def _filaments_py(p, nodes, gam, rc2, n_exp, out):
+    """Batches of filaments: segment j of filament f runs from node j to node j + 1 with the mean of their
+    circulations (tablegen.wake.geometry.filament_segments), built per batch in one scratch block."""
+    n_b, n_f, n_n = nodes.shape[0], nodes.shape[1], nodes.shape[2]
+    sg = np.empty((11, n_f * (n_n - 1)))
     for b in range(n_b):
-        sg = seg[b]
-        for i in range(n_p):
-            px = p[b, i, 0]
-            py = p[b, i, 1]
-            pz = p[b, i, 2]
-            vx = 0.0
-            vy = 0.0
-            vz = 0.0
-            for j in range(n_s):
-                r1x = px - sg[0, j]
-                r1y = py - sg[1, j]
-                r1z = pz - sg[2, j]
-                r2x = px - sg[3, j]
-                r2y = py - sg[4, j]
-                r2z = pz - sg[5, j]
-                cx = r1y * r2z - r1z * r2y
-                cy = r1z * r2x - r1x * r2z
-                cz = r1x * r2y - r1y * r2x
-                c2 = cx * cx + cy * cy + cz * cz
-                n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
-                n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
-                n1 = n1 if n1 > 1e-300 else 1e-300
-                n2 = n2 if n2 > 1e-300 else 1e-300
-                num = (sg[6, j] * r1x + sg[7, j] * r1y + sg[8, j] * r1z) * n2 \
-                    - (sg[6, j] * r2x + sg[7, j] * r2y + sg[8, j] * r2z) * n1
-                core2 = sg[9, j]
-                den = core2 + c2 if n_exp == 1 else math.sqrt(core2 * core2 + c2 * c2)
-                f = sg[10, j] * num / (n1 * n2 * den) if den > 0.0 else 0.0
-                vx += f * cx
-                vy += f * cy
-                vz += f * cz
-            out[b, i, 0] = vx
-            out[b, i, 1] = vy
-            out[b, i, 2] = vz
+        s = 0
+        for f in range(n_f):
+            for j in range(n_n - 1):
+                for k in range(3):
+                    a = nodes[b, f, j, k]
+                    e = nodes[b, f, j + 1, k]
+                    sg[k, s] = a
+                    sg[3 + k, s] = e
+                    sg[6 + k, s] = e - a
+                sg[9, s] = (sg[6, s] * sg[6, s] + sg[7, s] * sg[7, s] + sg[8, s] * sg[8, s]) * rc2
+                sg[10, s] = 0.5 * (gam[b, f, j] + gam[b, f, j + 1]) / (4.0 * math.pi)
+                s += 1
+        _points(p[b], sg, n_exp, out[b])
 
 
-_batched = None
+_batched = _filaments = _points = None
 
 
 def _get_batched_kernel():
-    global _batched
+    global _batched, _filaments, _points
     if _batched is None and _numba is not None:
-        _batched = _numba.njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})(_batched_py)
+        jit = _numba.njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
+        _points = jit(_points_py)
+        _batched = jit(_batched_py)
+        _filaments = jit(_filaments_py)
     return _batched
 
 
@@ -396,3 +423,61 @@ def vatistas_segments_batched(points, starts, ends, gamma, core_radius, vatistas
     for b in range(points.shape[0]):
         out[b] = vatistas_segments(points[b], starts[b], ends[b], g[b], rc[b], vatistas_n, backend)
     return out
+
+
+def vatistas_filaments_batched(points, nodes, gamma, core_radius, vatistas_n=2.0, backend="auto"):
+    """Velocity induced by straight-segment filaments, one set per batch (e.g. one per blade azimuth).
+
+    The segments are those of :func:`tablegen.wake.geometry.filament_segments` (node j to node j + 1 of each
+    filament, the mean of the two nodes' circulations), evaluated as :func:`vatistas_segments_batched` does;
+    the compiled path builds them per batch instead of materialising every batch's segments first.
+
+    Parameters
+    ----------
+    points : array_like, shape (B, P, 3)
+        Control points [m].
+    nodes : array_like, shape (B, F, N, 3)
+        Filament nodes [m], youngest first.
+    gamma : array_like, shape (B, F, N)
+        Node circulation [m^2/s].
+    core_radius : float
+        Vatistas core radius [m] (the same for every segment).
+    vatistas_n, backend
+        As in :func:`vatistas_segments`.
+
+    Returns
+    -------
+    ndarray, shape (B, P, 3)
+        Induced velocity [m/s].
+    """
+    from tablegen.wake.geometry import filament_segments
+
+    points = np.asarray(points, dtype=float)
+    nodes = np.asarray(nodes, dtype=float)
+    gamma = np.asarray(gamma, dtype=float)
+    if points.ndim != 3 or nodes.ndim != 4 or nodes.shape[-1] != 3 or gamma.shape != nodes.shape[:-1] \
+            or points.shape[0] != nodes.shape[0] or nodes.shape[2] < 2:
+        raise InputRangeError(
+            f"biot_savart: points {points.shape}, nodes {nodes.shape}, gamma {gamma.shape}: expected (B, P, 3), "
+            "(B, F, N >= 2, 3) and (B, F, N) with the same batch size B"
+        )
+    n = float(vatistas_n)
+    rc = float(core_radius)
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputRangeError(f"biot_savart: backend = {backend!r}: expected 'auto', 'numpy' or 'numba'")
+    if _numba is not None and backend != "numpy" and n in (1.0, 2.0):
+        if not (np.all(np.isfinite(points)) and np.all(np.isfinite(nodes))):
+            raise InputRangeError("biot_savart: points/segment nodes contain NaN or inf: expected finite [m]")
+        if not np.all(np.isfinite(gamma)):
+            raise InputRangeError("biot_savart: gamma contains NaN or inf: expected finite circulation [m^2/s]")
+        if not (math.isfinite(rc) and rc >= 0.0):
+            raise InputRangeError(f"biot_savart: core_radius {rc}: expected a finite value >= 0 [m]")
+        _get_batched_kernel()
+        out = np.empty(points.shape)
+        _filaments(np.ascontiguousarray(points), np.ascontiguousarray(nodes), np.ascontiguousarray(gamma), rc * rc,
+                   int(n), out)  # fmt: skip
+        return out
+    starts, ends, seg_gamma = filament_segments(nodes, gamma)
+    b = nodes.shape[0]
+    return vatistas_segments_batched(points, starts.reshape(b, -1, 3), ends.reshape(b, -1, 3),
+                                     seg_gamma.reshape(b, -1), rc, n, backend)  # fmt: skip

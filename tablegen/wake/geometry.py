@@ -149,15 +149,18 @@ def quasi_steady_wake(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius, ske
     age = np.asarray(wake_age, dtype=float)
     if np.any(age < 0):
         raise InputRangeError(f"wake: wake_age min {age.min():g} rad: expected >= 0")
-    phi = np.asarray(psi_blade, dtype=float) - age
+    psi_b = np.asarray(psi_blade, dtype=float)
     mu_tan = mu * np.tan(alpha_tpp)
     if skew_e is None:
         skew_e = beddoes_skew_factor(mu, lambda_i0 - mu_tan)
     e = np.asarray(skew_e, dtype=float)
-    c = np.cos(phi)
-    sn = np.sin(phi)
+    # cos and sin of phi = psi_b - age from those of the (smaller, broadcast) factors: the same values to
+    # round-off, without a transcendental per node
+    cb, sb, ca, sa = np.cos(psi_b), np.sin(psi_b), np.cos(age), np.sin(age)
+    c = cb * ca + sb * sa
+    sn = sb * ca - cb * sa
     s3 = np.abs(sn)
-    s3 = s3 * s3 * s3
+    s3 *= s3 * s3
     x = radius * (c + mu * age)
     y = radius * sn
     if np.all(mu > 0):
@@ -165,11 +168,13 @@ def quasi_steady_wake(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius, ske
     else:
         psi_u = np.where(mu > 0, np.maximum(0.0, -2.0 * c / np.where(mu > 0, mu, 1.0)), np.inf)
     a = np.minimum(age, psi_u)
-    z = radius * (
-        mu_tan * age
-        - lambda_i0 * ((1.0 + e * c - e * s3) * a + 0.5 * e * mu * a * a)
-        - 2.0 * lambda_i0 * (1.0 - e * s3) * (age - a)
-    )
+    es3 = e * s3
+    z = (1.0 + e * c - es3) * a
+    z += 0.5 * e * mu * a * a
+    z *= -lambda_i0
+    z -= 2.0 * lambda_i0 * (1.0 - es3) * (age - a)
+    z += mu_tan * age
+    z *= radius
     return x, y, z
 
 

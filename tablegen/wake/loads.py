@@ -17,8 +17,8 @@ from tablegen.acoustics.noise import strip_loads as acoustic_strip_loads
 from tablegen.aero import indicial_effective_aoa, reduced_time_step
 from tablegen.errors import InputRangeError
 from tablegen.rotor.loads import strip_loads
-from tablegen.wake.biot_savart import vatistas_segments_batched
-from tablegen.wake.geometry import check_wake_resolution, filament_segments, quasi_steady_wake
+from tablegen.wake.biot_savart import vatistas_filaments_batched
+from tablegen.wake.geometry import check_wake_resolution, quasi_steady_wake
 from tablegen.wake.strength import tip_vortex_strength
 
 #: Default Vatistas core radius as a fraction of the chord. Engineering choice: measured tip-vortex cores
@@ -377,14 +377,10 @@ def high_frequency_loads(condition, x=None, options: WakeOptions | None = None, 
     nodes, gamma_nodes, _ = filaments
     if nodes.shape[0] != n_psi:
         raise InputRangeError(f"filaments: {nodes.shape[0]} azimuths; expected the {n_psi} of the wake options")
-    starts, ends, seg_gamma = filament_segments(nodes, gamma_nodes)
-    nseg = starts.shape[1] * starts.shape[2]
-    starts = starts.reshape(n_psi, nseg, 3)
-    ends = ends.reshape(n_psi, nseg, 3)
-    seg_gamma = seg_gamma.reshape(n_psi, nseg)
+    nseg = nodes.shape[1] * (nodes.shape[2] - 1)  # filament_segments: node j to j + 1 of each filament
     rc = CORE_RADIUS_CHORDS * rotor.chord if options.core_radius is None else options.core_radius
     pts = blade_control_points(condition, psi, x)
-    v = vatistas_segments_batched(pts, starts, ends, seg_gamma, rc, options.vatistas_n, options.backend)
+    v = vatistas_filaments_batched(pts, nodes, gamma_nodes, rc, options.vatistas_n, options.backend)
     lam_w = -v[..., 2] / rotor.tip_speed
     mu = float(condition.mu)
     common = {
