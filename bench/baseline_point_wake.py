@@ -1,9 +1,11 @@
-"""FROZEN BASELINE of the wake's Biot-Savart kernel, for bench/bench_point.py only (see bench/baseline_point.py).
+"""FROZEN BASELINE of the wake of a table point, for bench/bench_point.py only (see bench/baseline_point.py).
 
-A verbatim copy of ``tablegen/wake/biot_savart.py`` at commit 7ffb245 from ``_FOUR_PI`` on (the numba kernel,
-``vatistas_segments`` and ``vatistas_segments_batched``, renamed ``*_baseline``; the package's input check
-``_check`` and the numpy path are copied with them). The package never imports it; do not edit it.
-:func:`swaps` names what ``bench/baseline_point.baseline_kernels`` puts in place of today's functions.
+Verbatim copies from commit 7ffb245, renamed ``*_baseline``: ``tablegen/wake/biot_savart.py`` from
+``_FOUR_PI`` on (the numba kernel, ``vatistas_segments`` and ``vatistas_segments_batched``, with the input
+check ``_check`` and the numpy path), ``quasi_steady_wake`` (with ``_check_wake_inputs``) of
+``tablegen/wake/geometry.py``, ``wake_filaments`` of ``tablegen/wake/loads.py`` and ``blade_wake_crossings``
+of ``tablegen/wake/interactions.py``. The package never imports it; do not edit it. :func:`swaps` names
+what ``bench/baseline_point.baseline_kernels`` puts in place of today's functions.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ import math
 import numpy as np
 
 from tablegen.errors import InputRangeError
+from tablegen.wake.geometry import beddoes_skew_factor
+from tablegen.wake.interactions import MIN_AGE, Crossings
+from tablegen.wake.strength import tip_vortex_strength
 
 try:  # optional compiled kernel (extra "fast")
     import numba as _numba
@@ -295,6 +300,196 @@ def vatistas_segments_batched_baseline(points, starts, ends, gamma, core_radius,
     return out
 
 
+def _check_wake_inputs(mu, alpha_tpp, lambda_i0):
+    mu = np.asarray(mu, dtype=float)
+    if np.any(~np.isfinite(mu)) or np.any(mu < 0):
+        raise InputRangeError(f"wake: mu = {mu}: expected finite values >= 0")
+    alpha_tpp = np.asarray(alpha_tpp, dtype=float)
+    if np.any(~np.isfinite(alpha_tpp)) or np.any(np.abs(alpha_tpp) >= np.pi / 2):
+        raise InputRangeError(
+            f"wake: alpha_tpp = {np.degrees(alpha_tpp)} deg: expected finite values within +-90 deg"
+        )
+    lambda_i0 = np.asarray(lambda_i0, dtype=float)
+    if np.any(~np.isfinite(lambda_i0)) or np.any(lambda_i0 < 0):
+        raise InputRangeError(f"wake: lambda_i0 = {lambda_i0}: expected finite induced inflow >= 0")
+    return mu, alpha_tpp, lambda_i0
+
+
+def quasi_steady_wake_baseline(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius, skew_e=None):
+    """Tip-vortex node positions vs wake age, quasi-steady closed form, seed eqs. (3.52)-(3.54).
+
+    A node of wake age ``psi_w`` trailed by a blade now at azimuth ``psi_b`` left the tip when that blade
+    was at ``phi = psi_b - psi_w``. In steady flight its velocity relative to the TPP (eq. 3.44 with
+    no rotation) is ``Omega R (mu, 0, mu tan(alpha_TPP) - lambda_i)`` in (x aft, y, z up), with the
+    Beddoes induced inflow lambda_i of eq. (3.45) evaluated at the node. Integrating over the age
+    (``d/d psi_w = 1/Omega d/dt``):
+
+    * (3.52) ``x = R cos(phi) + R mu psi_w``
+    * (3.53) ``y = R sin(phi)``
+    * (3.54, **re-derived**; the seed's printed text of this equation is damaged by the OCR): the node
+      stays under the disc (``x^2 + y^2 <= R^2``, as in eq. 3.45) up to the age
+      ``psi_u = -2 cos(phi) / mu`` when released on the front half (``cos(phi) < 0``) and leaves it at
+      once when released on the rear half (``psi_u = 0``); in hover (``mu = 0``) it never leaves. With
+      ``a = min(psi_w, psi_u)`` and ``s = |sin(phi)|^3``,
+
+      ``z = R mu tan(alpha_TPP) psi_w
+      - R lambda_i0 [(1 + E cos(phi) - E s) a + E mu a^2 / 2]
+      - 2 R lambda_i0 (1 - E s) (psi_w - a)``
+
+      The first bracket is the integral of ``lambda_i0 (1 + E x/R - E |y/R|^3)`` along the node's path
+      under the disc; the second is the far-wake value ``2 lambda_i0 (1 - E |y/R|^3)`` of eq. (3.45).
+      This has the structure of the legible parts of the seed's 3.54 (the ``cos(psi_b - psi_w) +
+      0.5 mu psi_w - |y/R|^3`` group and the case split at ``x = -R cos(psi_b - psi_w)``).
+
+    Parameters
+    ----------
+    psi_blade : array_like
+        Azimuth of the trailing blade now [rad] (psi = 0 over the tail, docs/frames.md).
+    wake_age : array_like
+        Wake age psi_w >= 0 [rad]; broadcast against ``psi_blade``.
+    mu : float
+        Advance ratio in the TPP [-].
+    alpha_tpp : float
+        TPP angle of attack [rad], positive tilted back.
+    lambda_i0 : float
+        Mean induced inflow from momentum theory [-] (positive down), e.g. ``TPPCondition.lambda_i``.
+    radius : float
+        Rotor radius R [m].
+    skew_e : float, optional
+        Beddoes' E [-]; by default :func:`beddoes_skew_factor` of (mu, lambda_TPP) with
+        ``lambda_TPP = lambda_i0 - mu tan(alpha_TPP)`` (eq. D.16).
+
+    Returns
+    -------
+    x, y, z : ndarray
+        Node positions [m] in the TPP frame (origin at the centre of the tip circle, z up).
+    """
+    mu, alpha_tpp, lambda_i0 = _check_wake_inputs(mu, alpha_tpp, lambda_i0)
+    age = np.asarray(wake_age, dtype=float)
+    if np.any(age < 0):
+        raise InputRangeError(f"wake: wake_age min {age.min():g} rad: expected >= 0")
+    phi = np.asarray(psi_blade, dtype=float) - age
+    mu_tan = mu * np.tan(alpha_tpp)
+    if skew_e is None:
+        skew_e = beddoes_skew_factor(mu, lambda_i0 - mu_tan)
+    e = np.asarray(skew_e, dtype=float)
+    c = np.cos(phi)
+    s3 = np.abs(np.sin(phi)) ** 3
+    x = radius * (c + mu * age)
+    y = radius * np.sin(phi)
+    if np.all(mu > 0):
+        psi_u = np.maximum(0.0, -2.0 * c / np.where(mu > 0, mu, 1.0))
+    else:
+        psi_u = np.where(mu > 0, np.maximum(0.0, -2.0 * c / np.where(mu > 0, mu, 1.0)), np.inf)
+    a = np.minimum(age, psi_u)
+    z = radius * (
+        mu_tan * age
+        - lambda_i0 * ((1.0 + e * c - e * s3) * a + 0.5 * e * mu * a * a)
+        - 2.0 * lambda_i0 * (1.0 - e * s3) * (age - a)
+    )
+    return x, y, z
+
+
+def wake_filaments_baseline(condition, psi, options):
+    """Quasi-steady tip-vortex filaments of all blades when blade 0 is at each azimuth psi.
+
+    Node positions from seed eqs. (3.52)-(3.54) (TPP frame, origin at the centre of the tip circle) and
+    node circulations Gamma(phi) from eqs. (3.42)-(3.43) at each node's release azimuth phi.
+
+    Parameters
+    ----------
+    condition : tablegen.rotor.tpp.TPPCondition
+    psi : array_like, shape (n_psi,)
+        Azimuths of blade 0 [rad].
+    options : WakeOptions
+
+    Returns
+    -------
+    nodes : ndarray, shape (n_psi, n_blades, n_nodes, 3) [m]
+    gamma : ndarray, shape (n_psi, n_blades, n_nodes) [m^2/s]
+    age : ndarray, shape (n_nodes,) [rad]
+    """
+    rotor = condition.rotor
+    nb = rotor.n_blades
+    n_nodes = max(2, round(2.0 * math.pi * options.turns / options.wake_dpsi) + 1)
+    age = np.arange(n_nodes) * (2.0 * math.pi * options.turns / (n_nodes - 1))
+    psi = np.asarray(psi, dtype=float)
+    psi_k = psi[:, None, None] + 2.0 * math.pi * np.arange(nb)[None, :, None] / nb
+    x, y, z = quasi_steady_wake_baseline(psi_k, age[None, None, :], float(condition.mu), float(condition.alpha_tpp),
+                                float(condition.lambda_i), rotor.radius)
+    nodes = np.stack([x, y, z], axis=-1)
+    # Gamma depends only on the release azimuth: tabulate on a fine periodic grid and interpolate
+    grid = np.linspace(0.0, 2.0 * math.pi, 1441)
+    g_tab, _ = tip_vortex_strength(condition, grid)
+    phi = np.mod(psi_k - age[None, None, :], 2.0 * math.pi)
+    gamma = np.interp(phi, grid, g_tab)
+    return nodes, gamma, age
+
+
+def blade_wake_crossings_baseline(psi, nodes, gamma, age, radius, a0, x_min=0.5, min_age=MIN_AGE):
+    """Crossings of the reference blade with the projected filaments over the azimuths psi.
+
+    Parameters
+    ----------
+    psi : ndarray, shape (n_psi,)
+        Azimuths of the reference blade [rad].
+    nodes : ndarray, shape (n_psi, n_blades, n_nodes, 3)
+        Filament nodes when the reference blade is at each psi [m] (e.g. from
+        :func:`tablegen.wake.loads.wake_filaments`).
+    gamma : ndarray, shape (n_psi, n_blades, n_nodes)
+        Node circulation [m^2/s].
+    age : ndarray, shape (n_nodes,)
+        Wake age of the nodes [rad].
+    radius : float
+        R [m].
+    a0 : float
+        Coning [rad]; the blade lies ``(1 - x) R sin(a0)`` below the TPP.
+    x_min : float
+        Inner end of the span considered [-] (seed: outer 50 %).
+    min_age : float
+        Filament parts younger than this are ignored [rad] (the own vortex leaving the tip is not an
+        interaction).
+
+    Returns
+    -------
+    Crossings
+    """
+    if not 0.0 <= x_min < 1.0:
+        raise InputRangeError(f"x_min: {x_min}; expected a fraction of R in [0, 1)")
+    psi = np.asarray(psi, dtype=float)
+    p0 = nodes[:, :, :-1, :]
+    p1 = nodes[:, :, 1:, :]
+    d = np.stack([np.cos(psi), np.sin(psi)], axis=-1)[:, None, None, :]  # blade direction
+    e = p1[..., :2] - p0[..., :2]
+    # solve s d = p0 + t e  (2-D):  s d - t e = p0
+    det = -d[..., 0] * e[..., 1] + d[..., 1] * e[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (-p0[..., 0] * e[..., 1] + p0[..., 1] * e[..., 0]) / det
+        t = (d[..., 0] * p0[..., 1] - d[..., 1] * p0[..., 0]) / det
+    age_mid = 0.5 * (age[:-1] + age[1:])
+    ok = (
+        (np.abs(det) > 1e-12)
+        & (t >= 0.0)
+        & (t < 1.0)
+        & (s >= x_min * radius)
+        & (s <= radius)
+        & (age_mid[None, None, :] >= min_age)
+    )
+    ip, ib, iseg = np.nonzero(ok)
+    tt = t[ok]
+    ss = s[ok]
+    zv = p0[ip, ib, iseg, 2] + tt * (p1[ip, ib, iseg, 2] - p0[ip, ib, iseg, 2])
+    x = ss / radius
+    zb = -(1.0 - x) * radius * math.sin(a0)
+    ev = e[ip, ib, iseg]
+    dv = d[ip, 0, 0]
+    cosang = np.abs(ev[:, 0] * dv[:, 0] + ev[:, 1] * dv[:, 1]) / np.maximum(np.hypot(ev[:, 0], ev[:, 1]), 1e-300)
+    ang = np.arccos(np.clip(cosang, 0.0, 1.0))  # angle between vortex and blade; 0 = parallel
+    g = gamma[ip, ib, iseg] + tt * (gamma[ip, ib, iseg + 1] - gamma[ip, ib, iseg])
+    ages = age[iseg] + tt * (age[iseg + 1] - age[iseg])
+    return Crossings(psi=psi[ip], x=x, miss=zv - zb, age=ages, source_blade=ib, angle=ang, gamma=g)
+
+
 def filaments_baseline(points, nodes, gamma, core_radius, vatistas_n=2.0, backend="auto"):
     """What the wake loads computed at commit 7ffb245 from the filaments: filament_segments (verbatim), reshaped
     per azimuth, then :func:`vatistas_segments_batched_baseline`."""
@@ -309,6 +504,9 @@ def filaments_baseline(points, nodes, gamma, core_radius, vatistas_n=2.0, backen
 
 def swaps():
     """(module, attribute, frozen function) triples: the wake loads' Biot-Savart call of commit 7ffb245."""
+    import tablegen.wake.interactions as interactions
     import tablegen.wake.loads as loads
 
-    return [(loads, "vatistas_filaments_batched", filaments_baseline)]
+    return [(loads, "vatistas_filaments_batched", filaments_baseline),
+            (loads, "wake_filaments", wake_filaments_baseline),
+            (interactions, "blade_wake_crossings", blade_wake_crossings_baseline)]

@@ -32,6 +32,11 @@ import numpy as np
 from tablegen.errors import InputRangeError
 from tablegen.rotor.inflow import beddoes_inflow, wake_skew_angle
 
+try:  # optional compiled kernel (extra "fast")
+    import numba as _numba
+except ImportError:  # pragma: no cover - exercised only without numba
+    _numba = None
+
 #: Most blade azimuth steps per revolution a wake computation accepts: 3600, i.e. steps of at least 0.1 deg.
 #: The seed resolves blade-vortex interactions with 1 deg steps (§4.2); the work and memory of a revolution
 #: grow with the square of the steps (azimuths x filament nodes), so that 1e-6 deg steps would ask for
@@ -176,6 +181,57 @@ def quasi_steady_wake(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius, ske
     z += mu_tan * age
     z *= radius
     return x, y, z
+
+
+def _nodes_py(cb, sb, age, ca, sa, mu, mu_tan, lam, e, radius, out):
+    """Nodes of :func:`quasi_steady_wake` for blades at cos/sin (cb, sb) (m,) and ages (n,): out (m, n, 3)."""
+    for i in range(cb.shape[0]):
+        for j in range(age.shape[0]):
+            w = age[j]
+            c = cb[i] * ca[j] + sb[i] * sa[j]
+            sn = sb[i] * ca[j] - cb[i] * sa[j]
+            s3 = abs(sn)
+            s3 = s3 * s3 * s3
+            psi_u = max(0.0, -2.0 * c / mu) if mu > 0.0 else np.inf
+            a = min(w, psi_u)
+            es3 = e * s3
+            z = (1.0 + e * c - es3) * a
+            z += 0.5 * e * mu * a * a
+            z *= -lam
+            z -= 2.0 * lam * (1.0 - es3) * (w - a)
+            z += mu_tan * w
+            out[i, j, 0] = radius * (c + mu * w)
+            out[i, j, 1] = radius * sn
+            out[i, j, 2] = z * radius
+
+
+_nodes = None
+
+
+def quasi_steady_nodes(psi_blade, wake_age, mu, alpha_tpp, lambda_i0, radius):
+    """:func:`quasi_steady_wake` as one node array: psi_blade (any shape) x wake_age (n,) -> (..., n, 3) [m].
+
+    One scalar rotor state (mu, alpha_TPP, lambda_i0); the same formulas, evaluated by a compiled loop when
+    numba is installed (no temporary array per term; equal to :func:`quasi_steady_wake` to round-off).
+    """
+    psi = np.asarray(psi_blade, dtype=float)
+    age = np.asarray(wake_age, dtype=float)
+    if _numba is None or age.ndim != 1 or any(np.ndim(v) for v in (mu, alpha_tpp, lambda_i0)):
+        x, y, z = quasi_steady_wake(psi[..., None], age, mu, alpha_tpp, lambda_i0, radius)
+        return np.stack([x, y, z], axis=-1)
+    mu, alpha_tpp, lambda_i0 = _check_wake_inputs(mu, alpha_tpp, lambda_i0)
+    if np.any(age < 0):
+        raise InputRangeError(f"wake: wake_age min {age.min():g} rad: expected >= 0")
+    mu_tan = float(mu * np.tan(alpha_tpp))
+    e = float(beddoes_skew_factor(mu, lambda_i0 - mu_tan))
+    global _nodes
+    if _nodes is None:
+        _nodes = _numba.njit(cache=True, error_model="numpy")(_nodes_py)
+    out = np.empty((*psi.shape, age.size, 3))
+    flat = psi.reshape(-1)
+    _nodes(np.cos(flat), np.sin(flat), age, np.cos(age), np.sin(age), float(mu), mu_tan, float(lambda_i0), e,
+           float(radius), out.reshape(flat.size, age.size, 3))  # fmt: skip
+    return out
 
 
 def node_velocity(

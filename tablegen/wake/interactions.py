@@ -20,6 +20,11 @@ import numpy as np
 from tablegen.errors import InputRangeError
 from tablegen.wake.geometry import check_wake_resolution
 
+try:  # optional compiled kernel (extra "fast")
+    import numba as _numba
+except ImportError:  # pragma: no cover - exercised only without numba
+    _numba = None
+
 #: Filament parts younger than this are not interactions (the own vortex leaving the tip) [rad].
 MIN_AGE = math.radians(30.0)
 #: Largest wake-age jump between crossings of one trace at consecutive azimuth steps [rad].
@@ -122,34 +127,85 @@ def blade_wake_crossings(psi, nodes, gamma, age, radius, a0, x_min=0.5, min_age=
     p0 = nodes[:, :, :-1, :]
     p1 = nodes[:, :, 1:, :]
     d = np.stack([np.cos(psi), np.sin(psi)], axis=-1)[:, None, None, :]  # blade direction
-    e = p1[..., :2] - p0[..., :2]
-    # solve s d = p0 + t e  (2-D):  s d - t e = p0
-    det = -d[..., 0] * e[..., 1] + d[..., 1] * e[..., 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (-p0[..., 0] * e[..., 1] + p0[..., 1] * e[..., 0]) / det
-        t = (d[..., 0] * p0[..., 1] - d[..., 1] * p0[..., 0]) / det
     age_mid = 0.5 * (age[:-1] + age[1:])
-    ok = (
-        (np.abs(det) > 1e-12)
-        & (t >= 0.0)
-        & (t < 1.0)
-        & (s >= x_min * radius)
-        & (s <= radius)
-        & (age_mid[None, None, :] >= min_age)
-    )
-    ip, ib, iseg = np.nonzero(ok)
-    tt = t[ok]
-    ss = s[ok]
+    if _numba is not None and nodes.dtype == np.float64:
+        # the same arithmetic in one compiled pass (bit-identical; no temporary per term)
+        ip, ib, iseg, tt, ss = _crossing_candidates(np.ascontiguousarray(d[:, 0, 0, :]), np.ascontiguousarray(nodes),
+                                                    age_mid, x_min * radius, radius, min_age)  # fmt: skip
+    else:
+        e = p1[..., :2] - p0[..., :2]
+        # solve s d = p0 + t e  (2-D):  s d - t e = p0
+        det = -d[..., 0] * e[..., 1] + d[..., 1] * e[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (-p0[..., 0] * e[..., 1] + p0[..., 1] * e[..., 0]) / det
+            t = (d[..., 0] * p0[..., 1] - d[..., 1] * p0[..., 0]) / det
+        ok = (
+            (np.abs(det) > 1e-12)
+            & (t >= 0.0)
+            & (t < 1.0)
+            & (s >= x_min * radius)
+            & (s <= radius)
+            & (age_mid[None, None, :] >= min_age)
+        )
+        ip, ib, iseg = np.nonzero(ok)
+        tt = t[ok]
+        ss = s[ok]
     zv = p0[ip, ib, iseg, 2] + tt * (p1[ip, ib, iseg, 2] - p0[ip, ib, iseg, 2])
     x = ss / radius
     zb = -(1.0 - x) * radius * math.sin(a0)
-    ev = e[ip, ib, iseg]
+    ev = p1[ip, ib, iseg, :2] - p0[ip, ib, iseg, :2]
     dv = d[ip, 0, 0]
     cosang = np.abs(ev[:, 0] * dv[:, 0] + ev[:, 1] * dv[:, 1]) / np.maximum(np.hypot(ev[:, 0], ev[:, 1]), 1e-300)
     ang = np.arccos(np.clip(cosang, 0.0, 1.0))  # angle between vortex and blade; 0 = parallel
     g = gamma[ip, ib, iseg] + tt * (gamma[ip, ib, iseg + 1] - gamma[ip, ib, iseg])
     ages = age[iseg] + tt * (age[iseg + 1] - age[iseg])
     return Crossings(psi=psi[ip], x=x, miss=zv - zb, age=ages, source_blade=ib, angle=ang, gamma=g)
+
+
+def _candidates_py(d, nodes, age_mid, s_lo, s_hi, min_age, count_only, ip, ib, iseg, tt, ss):
+    """The crossing test of :func:`blade_wake_crossings` per segment (same operations, in order)."""
+    n = 0
+    for i in range(nodes.shape[0]):
+        d0 = d[i, 0]
+        d1 = d[i, 1]
+        for b in range(nodes.shape[1]):
+            for j in range(nodes.shape[2] - 1):
+                if not age_mid[j] >= min_age:
+                    continue
+                p0x = nodes[i, b, j, 0]
+                p0y = nodes[i, b, j, 1]
+                e0 = nodes[i, b, j + 1, 0] - p0x
+                e1 = nodes[i, b, j + 1, 1] - p0y
+                det = -d0 * e1 + d1 * e0
+                if not abs(det) > 1e-12:
+                    continue
+                s = (-p0x * e1 + p0y * e0) / det
+                t = (d0 * p0y - d1 * p0x) / det
+                if t >= 0.0 and t < 1.0 and s >= s_lo and s <= s_hi:
+                    if not count_only:
+                        ip[n] = i
+                        ib[n] = b
+                        iseg[n] = j
+                        tt[n] = t
+                        ss[n] = s
+                    n += 1
+    return n
+
+
+_CANDIDATES = None
+
+
+def _crossing_candidates(d, nodes, age_mid, s_lo, s_hi, min_age):
+    global _CANDIDATES
+    if _CANDIDATES is None:
+        _CANDIDATES = _numba.njit(cache=True, error_model="numpy")(_candidates_py)
+    e_i = np.empty(0, np.int64)
+    e_f = np.empty(0)
+    n = _CANDIDATES(d, nodes, age_mid, s_lo, s_hi, min_age, True, e_i, e_i, e_i, e_f, e_f)
+    ip, ib, iseg = (np.empty(n, np.int64) for _ in range(3))
+    tt, ss = np.empty(n), np.empty(n)
+    _CANDIDATES(d, nodes, age_mid, s_lo, s_hi, min_age, False, ip, ib, iseg, tt, ss)
+    return ip, ib, iseg, tt, ss
 
 
 def group_interactions(c: Crossings, dpsi, max_age_jump=MAX_AGE_JUMP, max_x_jump=0.15):

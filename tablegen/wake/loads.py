@@ -18,8 +18,13 @@ from tablegen.aero import indicial_effective_aoa, reduced_time_step
 from tablegen.errors import InputRangeError
 from tablegen.rotor.loads import strip_loads
 from tablegen.wake.biot_savart import vatistas_filaments_batched
-from tablegen.wake.geometry import check_wake_resolution, quasi_steady_wake
+from tablegen.wake.geometry import check_wake_resolution, quasi_steady_nodes
 from tablegen.wake.strength import tip_vortex_strength
+
+try:  # optional compiled kernels (extra "fast")
+    import numba as _numba
+except ImportError:  # pragma: no cover - exercised only without numba
+    _numba = None
 
 #: Default Vatistas core radius as a fraction of the chord. Engineering choice: measured tip-vortex cores
 #: of full-scale and model rotors are 0.05c-0.25c at the wake ages of the advancing-side BVIs (Leishman,
@@ -258,16 +263,46 @@ def wake_filaments(condition, psi, options: WakeOptions):
     n_nodes = max(2, round(2.0 * math.pi * options.turns / options.wake_dpsi) + 1)
     age = np.arange(n_nodes) * (2.0 * math.pi * options.turns / (n_nodes - 1))
     psi = np.asarray(psi, dtype=float)
-    psi_k = psi[:, None, None] + 2.0 * math.pi * np.arange(nb)[None, :, None] / nb
-    x, y, z = quasi_steady_wake(psi_k, age[None, None, :], float(condition.mu), float(condition.alpha_tpp),
-                                float(condition.lambda_i), rotor.radius)
-    nodes = np.stack([x, y, z], axis=-1)
+    psi_k = psi[:, None] + 2.0 * math.pi * np.arange(nb)[None, :] / nb
+    nodes = quasi_steady_nodes(psi_k, age, float(condition.mu), float(condition.alpha_tpp),
+                               float(condition.lambda_i), rotor.radius)  # fmt: skip
     # Gamma depends only on the release azimuth: tabulate on a fine periodic grid and interpolate
     grid = np.linspace(0.0, 2.0 * math.pi, 1441)
     g_tab, _ = tip_vortex_strength(condition, grid)
-    phi = np.mod(psi_k - age[None, None, :], 2.0 * math.pi)
-    gamma = np.interp(phi, grid, g_tab)
+    if _numba is None:
+        gamma = np.interp(np.mod(psi_k[:, :, None] - age[None, None, :], 2.0 * math.pi), grid, g_tab)
+    else:
+        gamma = np.empty(nodes.shape[:-1])
+        _release_gamma()(psi_k, age, grid, g_tab, gamma)
     return nodes, gamma, age
+
+
+def _release_gamma_py(psi_k, age, grid, g_tab, out):
+    """out[i, b, j] = np.interp((psi_k[i, b] - age[j]) mod 2 pi, grid, g_tab) on the uniform periodic grid."""
+    two_pi = 2.0 * math.pi
+    n = grid.shape[0] - 1
+    step = grid[1] - grid[0]
+    for i in range(psi_k.shape[0]):
+        for b in range(psi_k.shape[1]):
+            for j in range(age.shape[0]):
+                phi = (psi_k[i, b] - age[j]) % two_pi
+                k = min(max(int(phi / step), 0), n - 1)
+                if phi < grid[k]:
+                    k = max(k - 1, 0)
+                elif phi >= grid[k + 1] and k < n - 1:
+                    k += 1
+                slope = (g_tab[k + 1] - g_tab[k]) / (grid[k + 1] - grid[k])
+                out[i, b, j] = slope * (phi - grid[k]) + g_tab[k]
+
+
+_GAMMA = None
+
+
+def _release_gamma():
+    global _GAMMA
+    if _GAMMA is None:
+        _GAMMA = _numba.njit(cache=True, error_model="numpy")(_release_gamma_py)
+    return _GAMMA
 
 
 def blade_control_points(condition, psi, x):
