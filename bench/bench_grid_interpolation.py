@@ -162,6 +162,7 @@ RANDOM_MU = (0.05, 0.40)
 RANDOM_ALPHA_DEG = (-15.0, 15.0)
 RANDOM_CT_OVER_NOMINAL = (0.6, 1.6)
 LOUD_ABS = {"bvispl_db": 80.0, "oaspl_db": 85.0}  # loud: direct level at r_ref at least this [dB]
+MU_BANDS = ((0.0, 0.05), (0.05, 0.10), (0.10, 0.15), (0.15, 0.20), (0.20, 0.25), (0.25, 0.30), (0.30, 0.45))
 
 
 def _axis_weights(ax: np.ndarray, x: float, kind: str = "linear") -> list[tuple[int, float]]:
@@ -235,13 +236,23 @@ def _sphere_weights(az: np.ndarray, el: np.ndarray, step_deg: float):
 # s = min(atan(C_T / (2 mu^2)), SHEAR_CAP_DEG), where the wake stays in the rotor plane and the BVI is strongest;
 # a node (mu_i, delta_j, C_T_k) is the point at alpha_TPP = s(mu_i, C_T_k) + delta_j. The reader interpolates
 # trilinearly in (mu, delta, C_T) at the state's own delta, so the BVI ridge is followed along mu and C_T.
-SHEAR_CAP_DEG = 12.0
-SHEAR_MU = (0.0, 0.025, 0.05, 0.06, 0.07, 0.08, *np.round(np.arange(0.09, 0.2501, 0.005), 4).tolist(),
+SHEAR_CAP_DEG = 15.0
+SHEAR_MU = (0.0, 0.025, *np.round(np.arange(0.05, 0.2501, 0.005), 4).tolist(),
             0.26, 0.27, 0.28, 0.29, 0.30, 0.325, 0.35, 0.375, 0.40)  # fmt: skip
-SHEAR_OFFSET_DEG = (-27.0, -22.0, -17.0, -13.0, -10.0, -8.0, -6.5, -5.5,
+SHEAR_OFFSET_DEG = (-30.0, -25.0, -20.0, -15.0, -11.0, -8.5, -6.5, -5.5,
                     *np.round(np.arange(-4.5, 1.51, 0.5), 2).tolist(),  # 0.5 deg over the BVI ridge
                     2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5, 14.6)  # fmt: skip
 SHEAR_CT_OVER_NOMINAL = (0.6, 1.0, 1.6)
+# --shear-variant fine-low: finer below 40 kt, where the base variant misses (mu 0.0025 over 0.05-0.10 and
+# 0.5 deg offsets over -8..+1.5 deg): 62 x 34 x 3 = 6324 points
+SHEAR_VARIANTS = {
+    "base": (SHEAR_MU, SHEAR_OFFSET_DEG),
+    "fine-low": ((0.0, 0.025, *np.round(np.arange(0.05, 0.1001, 0.0025), 4).tolist(),
+                  *np.round(np.arange(0.105, 0.2501, 0.005), 4).tolist(), 0.26, 0.27, 0.28, 0.29, 0.30, 0.325, 0.35,
+                  0.375, 0.40),
+                 (-30.0, -25.0, -20.0, -15.0, -11.0, -8.5, *np.round(np.arange(-8.0, 1.51, 0.5), 2).tolist(),
+                  2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5, 14.6)),
+}  # fmt: skip
 
 
 def shear_deg(mu: float, ct_over_nominal: float, ct0: float) -> float:
@@ -321,7 +332,7 @@ def _random_direct(task):
 
 
 def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes: tuple, step_deg: float,
-                 mu_range: tuple = RANDOM_MU) -> dict:
+                 mu_range: tuple = RANDOM_MU, shear_variant: str = "base") -> dict:
     """The issue's check at random states and directions (module docstring); returns the JSON summary."""
     from dataclasses import replace
 
@@ -331,7 +342,8 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
     mu_ax, al_ax, ct_ax = (np.asarray(a, float) for a in (grid.mu, grid.alpha_tpp, grid.ct))
     ct_mid = float(ct_ax[(ct_ax.size - 1) // 2])
     kinds = ("linear", *prototypes)
-    sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (SHEAR_MU, SHEAR_OFFSET_DEG, SHEAR_CT_OVER_NOMINAL))
+    shear_mu, shear_offset = SHEAR_VARIANTS[shear_variant]
+    sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (shear_mu, shear_offset, SHEAR_CT_OVER_NOMINAL))
     sh_ct_mid = float(sh_ct[(sh_ct.size - 1) // 2])
     states, tasks, plans = [], [], []
     for s in range(n):
@@ -379,6 +391,7 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
             if done % 200 == 0:
                 print(f"  {done} / {len(futs)} tasks, {time.perf_counter() - t0:.0f} s", flush=True)
     errs = {k: {m: [] for m in LOUD_ABS} for k in kinds}
+    by_band = {k: {m: {} for m in LOUD_ABS} for k in kinds}
     worst = {k: {m: (-1.0, None) for m in LOUD_ABS} for k in kinds}
     n_failed, loud_any = 0, 0
     for s, ((mu, al, ct), (mu_w, al_w, ct_w, inv, w, mus, az, el, sh)) in enumerate(zip(states, plans, strict=True)):
@@ -411,6 +424,8 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
                     est = sum(wi * wj * wk * sph[(i, j, kk)] for i, wi in mu_w[k] for j, wj in al_w for kk, wk in ct_w)
                 e = np.abs(est - truth)
                 errs[k][m].append(e[loud[m]])
+                band = next(b for b in MU_BANDS if mu <= b[1] or b is MU_BANDS[-1])
+                by_band[k][m].setdefault(band, []).append(e[loud[m]])
                 if loud[m].any():
                     q = int(np.argmax(np.where(loud[m], e, -1.0)))
                     cand = (float(e[q]), {"mu": round(mu, 4), "alpha_tpp_deg": round(math.degrees(al), 3),
@@ -434,19 +449,25 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
             r[f"{s}_max_db"] = round(float(e.max()), 3) if e.size else None
             r[f"n_loud_{s}"] = int(e.size)
             r[f"{s}_worst"] = worst[k][m][1]
+            r[f"{s}_by_mu"] = {}
+            for (lo, hi), v in sorted(by_band[k][m].items()):
+                eb = np.concatenate(v)
+                if eb.size:
+                    r[f"{s}_by_mu"][f"{lo:g}-{hi:g}"] = [round(float(np.percentile(eb, 99)), 2),
+                                                        round(float(eb.max()), 2), int(eb.size)]  # fmt: skip
         if k == "linear":
             res.update(r)
         else:
             res.setdefault("prototypes", {})[k] = r
     if "shear" in kinds:
         res["prototypes"]["shear"]["grid"] = {
-            "mu": list(SHEAR_MU), "alpha_offset_deg": list(SHEAR_OFFSET_DEG),
+            "variant": shear_variant, "mu": list(shear_mu), "alpha_offset_deg": list(shear_offset),
             "ct_over_nominal": list(SHEAR_CT_OVER_NOMINAL), "shear_cap_deg": SHEAR_CAP_DEG,
-            "points": len(SHEAR_MU) * len(SHEAR_OFFSET_DEG) * len(SHEAR_CT_OVER_NOMINAL)}  # fmt: skip
+            "points": len(shear_mu) * len(shear_offset) * len(SHEAR_CT_OVER_NOMINAL)}  # fmt: skip
     res["n_loud"] = loud_any
-    res["within_limits"] = bool(res["bvispl_p99_db"] is not None and res["bvispl_p99_db"] <= 1.5
-                                and res["bvispl_max_db"] <= 3.0 and res["oaspl_p99_db"] <= 1.0
-                                and res["oaspl_max_db"] <= 2.0)  # fmt: skip
+    lim = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
+    # None where no direction was loud (nothing to judge: hover and low speed, where the rotor alone is quieter)
+    res["within_limits"] = all(res[k] is None or res[k] <= v for k, v in lim.items()) if loud_any else None
     return res
 
 
@@ -469,6 +490,8 @@ def main() -> None:
     ap.add_argument("--directions", type=int, default=32, help="random directions per state of --random")
     ap.add_argument("--mu-range", default=None, metavar="LO,HI",
                     help="mu range of --random (default 0.05,0.40; 0,0.05 for hover and low speed)")
+    ap.add_argument("--shear-variant", default="base", choices=sorted(SHEAR_VARIANTS),
+                    help="the ridge-aligned grid of --prototype shear (default base)")
     ap.add_argument("--prototype", default="",
                     help="with --random: also cubic interpolants along mu (cr, pchip) and/or the ridge-aligned grid "
                          "(shear): comma-separated")  # fmt: skip
@@ -671,7 +694,8 @@ def _random_main(args) -> None:
     grid = tb.load_grid(args.grid, load_aircraft())
     step = args.sphere_step if args.sphere_step is not None else grid.settings.sphere_step_deg
     load0 = os.getloadavg()[0]
-    res = random_check(grid, args.random, args.seed, args.directions, args.workers, protos, float(step), mu_range)
+    res = random_check(grid, args.random, args.seed, args.directions, args.workers, protos, float(step), mu_range,
+                       args.shear_variant)  # fmt: skip
     res["load_average_before_after"] = [round(load0, 2), round(os.getloadavg()[0], 2)]
     res["workers"] = args.workers
     rows = [("linear (reader)", res)] + [(f"{k} (prototype)", v) for k, v in res.get("prototypes", {}).items()]
@@ -683,6 +707,7 @@ def _random_main(args) -> None:
               f"loud); OASPL p99 {r['oaspl_p99_db']} max {r['oaspl_max_db']} dB ({r['n_loud_oaspl']} loud)")
         for m in ("bvispl", "oaspl"):
             print(f"    worst {m}: {r[f'{m}_worst']}")
+            print(f"    {m} by mu band [p99, max, n loud]: {r[f'{m}_by_mu']}")
     print(f"  {res['points_computed']} points computed, {res['cpu_s']:.0f} CPU-s, {res['wall_s']:.0f} s wall")
     print(json.dumps(res))
 
