@@ -150,3 +150,46 @@ def test_bvi_filter_keeps_the_high_frequency_model_for_bvispl(harmonic_levels):
         assert np.abs(m["new"].bvispl_db - m["old"].bvispl_db).max() < 1.5, name
     m = harmonic_levels["60 kt, 4.5 deg descent"]
     assert np.all(m["new"].bvispl_db > m["base"].bvispl_db + 15.0)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.15])
+def test_compiled_wake_of_the_bvi_loads_is_the_numpy_wake(aircraft, mu):
+    """The bvi loads' wake runs compiled loops (issue 16): node positions and release circulations equal
+    quasi_steady_wake / np.interp, the filament Biot-Savart kernel the segment path (numpy backend), the
+    crossings of the miss distance the numpy test, all to round-off."""
+    from tablegen.wake import interactions
+    from tablegen.wake.biot_savart import numba_available, vatistas_filaments_batched
+    from tablegen.wake.geometry import filament_segments, quasi_steady_wake
+    from tablegen.wake.loads import azimuths, blade_control_points, wake_filaments
+    from tablegen.wake.strength import tip_vortex_strength
+
+    if not numba_available():
+        pytest.skip("numba (extra 'fast') not installed")
+    cond = tpp_condition(aircraft, mu, math.radians(3.0), 0.0035, 1.225)
+    psi = azimuths(COARSE)
+    nodes, gamma, age = wake_filaments(cond, psi, COARSE)
+    psi_k = psi[:, None, None] + math.pi * np.arange(2)[None, :, None]
+    x, y, z = quasi_steady_wake(psi_k, age[None, None, :], float(cond.mu), float(cond.alpha_tpp),
+                                float(cond.lambda_i), cond.rotor.radius)  # fmt: skip
+    np.testing.assert_allclose(nodes, np.stack([x, y, z], -1), rtol=0, atol=1e-12 * cond.rotor.radius)
+    grid = np.linspace(0.0, 2.0 * math.pi, 1441)
+    ref = np.interp(np.mod(psi_k - age[None, None, :], 2 * math.pi), grid, tip_vortex_strength(cond, grid)[0])
+    np.testing.assert_allclose(gamma, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    pts = blade_control_points(cond, psi[::9], np.linspace(0.3, 0.99, 5))
+    fast = vatistas_filaments_batched(pts, nodes[::9], gamma[::9], 0.066)
+    starts, ends, seg = filament_segments(nodes[::9], gamma[::9])
+    b = starts.shape[0]
+    from tablegen.wake.biot_savart import vatistas_segments_batched
+
+    slow = vatistas_segments_batched(pts, starts.reshape(b, -1, 3), ends.reshape(b, -1, 3), seg.reshape(b, -1),
+                                     0.066, backend="numpy")  # fmt: skip
+    np.testing.assert_allclose(fast, slow, rtol=1e-11, atol=1e-13 * np.abs(slow).max())
+    compiled = interactions.blade_wake_crossings(psi, nodes, gamma, age, cond.rotor.radius, float(cond.a0))
+    keep = interactions._numba
+    interactions._numba = None
+    try:
+        plain = interactions.blade_wake_crossings(psi, nodes, gamma, age, cond.rotor.radius, float(cond.a0))
+    finally:
+        interactions._numba = keep
+    for k in ("psi", "x", "miss", "age", "source_blade", "angle", "gamma"):
+        np.testing.assert_array_equal(getattr(compiled, k), getattr(plain, k))

@@ -174,3 +174,51 @@ def test_settings_describe_themselves_in_plain_types():
     d = PointSettings().to_dict()
     assert d["n_t_bvi"] == 1024 and d["sources"] == list(SOURCES) and d["wake"]["vatistas_n"] == 2.0
     assert PointSettings(inflow="beddoes").wake.baseline_inflow == "beddoes"
+
+
+def _max_level_difference(a, b, floor_db=0.0, window_db=30.0):
+    """Largest |difference| of a and b over every source and the total: OASPL, LF, BVISPL and dBA where b's
+    level is at least ``floor_db``, and the BPF harmonics 1-40 where b's is at least ``floor_db`` and within
+    ``window_db`` of that source's loudest harmonic in that direction (bench/bench_point.py's criteria)."""
+    worst = 0.0
+    for name in b.levels:
+        for m in ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba"):
+            x, y = getattr(a.levels[name], m), getattr(b.levels[name], m)
+            sel = y >= floor_db
+            worst = max(worst, float(np.max(np.abs(x - y)[sel], initial=0.0)))
+        ha, hb = a.levels[name].harmonic_db, b.levels[name].harmonic_db
+        sel = (hb >= floor_db) & (hb >= hb.max(axis=1, keepdims=True) - window_db)
+        worst = max(worst, float(np.max(np.abs(ha - hb)[sel], initial=0.0)))
+    return worst
+
+
+def test_the_harmonic_point_is_the_time_domain_point_at_converged_resolution(bell):
+    """Two quadratures of the same Formulation 1A integrals (docs/acoustics.md, "Harmonics of the table
+    point"): the table point's frequency-domain harmonics at its own settings against the time-domain path
+    at 4 to 11 times the samples (the same Gauss surface and strip loads), every source and the total."""
+    cond = tpp_condition(bell, 0.15, math.radians(2.5), 0.0033, 1.225)
+    harmonic = point_noise(bell, cond, None, COARSE, miss_distance=False)
+    time_domain = point_noise(bell, cond, None, replace(COARSE, method="time", n_tau_thickness=1024,
+                                                        n_t_thickness=1024, n_tau_loading=1024, n_t_loading=1024,
+                                                        n_tau_bvi=2048, n_t_bvi=4096),
+                              miss_distance=False)  # fmt: skip
+    assert _max_level_difference(harmonic, time_domain) < 0.05
+
+
+def test_single_precision_samples_give_the_double_precision_levels(bell):
+    """The kernel's samples in single precision (the default): the reception time is taken relative to the
+    hub's retarded time without cancellation (tablegen.acoustics.fwh._harm_geometry_py); rounding tau + T
+    itself to single precision put a noise floor 110 dB under the first harmonic, 1.3 dB in the loading's
+    BVISPL and 0.1 dB in the thickness OASPL at mu 0.35."""
+    cond = tpp_condition(bell, 0.35, math.radians(-8.0), 0.004, 1.225)
+    single = point_noise(bell, cond, None, COARSE, miss_distance=False)
+    double = point_noise(bell, cond, None, replace(COARSE, precision="double"), miss_distance=False)
+    assert _max_level_difference(single, double) < 0.02
+
+
+def test_the_miss_distance_is_that_of_the_wake_report(bell, descent):
+    """The point computes the quasi-steady wake once for the bvi loads and the miss distance."""
+    from tablegen.wake.interactions import wake_report
+
+    cond, res = descent
+    assert res.state.miss_distance == wake_report(cond, COARSE.wake).miss_distance
