@@ -22,12 +22,6 @@ from tests.test_telemetry import _real as _telemetry_real
 from tests.test_telemetry_damage import _DF_SIZES
 
 LOGS = ("log171.bin", "tradheli_brownout.log", "vtol.tlog", "sample.ulg", "simulated.tlog")
-#: The ULog reader hands the shared clock rule its records' times but not their values yet (its file is
-#: another change's): until it passes ``values=`` to ``resolve_clock``, a repeated ULog stretch is a reboot.
-ULOG_PENDING = pytest.mark.xfail(strict=True, reason="service/telemetry/ulog.py does not pass its samples' values "
-                                 "to the shared repeat rule (resolve_clock(values=...)) yet")
-
-
 @pytest.fixture
 def log_file(request, cyclic_climb_tlog):
     name = request.param
@@ -37,10 +31,6 @@ def log_file(request, cyclic_climb_tlog):
     if name.endswith(".tlog"):
         pytest.importorskip("pymavlink")
     return path
-
-
-def _params(names):
-    return [pytest.param(n, marks=ULOG_PENDING) if n.endswith(".ulg") else n for n in names]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -187,7 +177,7 @@ def _data_range(recs):
     return first + 20, len(recs)
 
 
-@pytest.mark.parametrize("log_file", _params(LOGS), indirect=True)
+@pytest.mark.parametrize("log_file", LOGS, indirect=True)
 def test_a_repeated_stretch_is_dropped_and_counted_and_the_replay_is_the_intact_one(log_file, tmp_path):
     """Stretches of 25 to 3000 records written twice (early, in the middle, late, two in one copy): every
     repeated record is dropped and counted ``duplicate_record``, nothing else is counted, the segments are the
@@ -208,7 +198,7 @@ def test_a_repeated_stretch_is_dropped_and_counted_and_the_replay_is_the_intact_
         _check_copy(log_file, tmp_path, intact, data, recs, stretches, tag)
 
 
-@pytest.mark.parametrize("log_file", _params(LOGS), indirect=True)
+@pytest.mark.parametrize("log_file", LOGS, indirect=True)
 def test_single_repeated_records_are_dropped_and_counted(log_file, tmp_path):
     """Twenty single records, each written twice in a row, anywhere in the log (records with a time stamp of
     their own, or, in a tlog, a sequence number: the repeat of a record without either cannot be told from a
