@@ -1,7 +1,8 @@
 """Benchmark: one table point (thickness + loading + bvi on the 5 deg sphere), today's point vs its baseline.
 
-Runs, in one process, on the same three points (mu 0.15 / alpha_TPP +2.5 deg / C_T 0.0033; the 60 kt 4.5 deg
-descent; mu 0.35 / -8 deg / 0.004):
+Runs, in one process, on the same four points (mu 0.15 / alpha_TPP +2.5 deg / C_T 0.0033; the 60 kt 4.5 deg
+descent; mu 0.35 / -8 deg / 0.004; mu 0.40 / -10 deg / 0.004, the default grid's fastest; ``--quick``: the
+first only, without the reference):
 
 - **baseline**: the point as it was at commit 7ffb245 (``bench/baseline_point.py``, a frozen copy of the point
   chain with its FW-H and Biot-Savart kernels, ``bench/baseline_point_fwh.py`` and
@@ -56,7 +57,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 POINTS = (("mu 0.15, +2.5 deg, C_T 0.0033", 0.15, 2.5, 0.0033), ("60 kt, 4.5 deg descent", None, None, None),
-          ("mu 0.35, -8 deg, C_T 0.004", 0.35, -8.0, 0.004))  # fmt: skip
+          ("mu 0.35, -8 deg, C_T 0.004", 0.35, -8.0, 0.004),
+          ("mu 0.40, -10 deg, C_T 0.004", 0.40, -10.0, 0.004))  # fmt: skip
 LEVELS = ("oaspl_db", "lf_db", "bvispl_db")
 FLOOR_DB = 0.0
 HARMONIC_WINDOW_DB = 30.0
@@ -138,7 +140,7 @@ def main() -> None:
     chk_s = replace(ref_s, method="time", n_tau_thickness=1024, n_t_thickness=1024, n_tau_loading=1024,
                     n_t_loading=1024, n_tau_bvi=2048, n_t_bvi=4096)  # fmt: skip
     conds = []
-    for label, mu, a, ct in POINTS[: 1 if args.quick else 3]:
+    for label, mu, a, ct in POINTS[: 1 if args.quick else len(POINTS)]:
         if mu is None:
             conds.append((label, trim(ac, 60 * KT, math.radians(-4.5), 1.225).tpp_condition()))
         else:

@@ -24,9 +24,17 @@ noise, which the model does not include, dominates there anyway; (b) the table s
 service can rebuild OASPL, dBA and both bands from them after per-harmonic atmospheric absorption, exactly.
 
 Sources are summed in the frequency domain: each source is radiated at its own converged resolution
-(:class:`PointSettings`), its one-revolution record is Fourier transformed, and the complex amplitudes of
-the bins up to 40 x BPF are added (exact for periodic records; the observer time grids of all sources start
-at t = 0).
+(:class:`PointSettings`) straight into the complex amplitudes of the BPF harmonics 1-40 of one revolution
+(``method="harmonic"``, :func:`tablegen.acoustics.noise.rotor_harmonics`: the Fourier integral of the
+Formulation 1A pressure taken in source time, docs/acoustics.md "Harmonics of the table point"), and the
+amplitudes are added. ``method="time"`` is the previous path (time-domain records at the observer samples,
+Fourier transformed), kept for the records of ``keep_pressure`` (plots) and as the independent check of
+the harmonics (tests/test_point.py, ``bench/bench_point.py``).
+
+Cost (``bench/bench_point.py``, one numba thread): the wake and loads are computed once per point (one
+quasi-steady wake for the bvi loads and the miss distance), the low-frequency loading and the bvi increment
+are radiated as one pair at the same 360 samples of the same strips, and the thickness is computed once per
+(mu, alpha_TPP) column (:func:`thickness_field`).
 
 The resolution of a point is one frozen object, :class:`PointSettings`; its defaults are the converged
 table resolution (each choice is argued in its docstring and measured by ``bench/bench_point.py``).
@@ -106,31 +114,43 @@ class PointSettings:
     Attributes
     ----------
     n_tau_thickness, n_t_thickness : int
-        Source and observer samples per revolution of the thickness source (256, 256: thickness noise is
-        smooth; against 1024/1024 on 24 strips its levels differ by < 0.06 dB).
+        Source samples per revolution of the thickness source (192) and observer samples of its time-domain
+        record (256: the ``method="time"`` levels and the ``keep_pressure`` records only). With the harmonic
+        method the Fourier integral is a trapezoid rule in source time, exact once the samples resolve the
+        integrand (module docstring, "Harmonics"): on the Gauss surface at mu 0.15-0.40 against 256 samples,
+        192 move no OASPL by 0.001 dB and the thickness BVISPL and dBA by at most 0.09 and 0.07 dB; 176
+        already 0.39 dB (BVISPL at mu 0.40).
     n_tau_loading, n_t_loading : int
-        Source and observer samples per revolution of the low-frequency loading source (256, 256: its loads
-        hold a few rotor harmonics; 1024/2048 changes no level by 0.001 dB).
+        Samples of the low-frequency loading source (360, 256). 192 source samples are converged for its
+        levels (within 0.04 dB of 512 in every level up to mu 0.40, its weak BVISPL); 360 = the bvi source's,
+        so that the two
+        are radiated as one pair (one retarded-time geometry, :func:`tablegen.acoustics.fwh.radiate_harmonics`),
+        which costs less than a separate pass at 192.
     n_tau_bvi, n_t_bvi : int
-        Source and observer samples per revolution of the bvi source (1024, 1024). Both must resolve the
-        Doppler-compressed BVI pulses near the rotor plane on the advancing side: against 1024 source / 2048
-        observer samples on the 5 deg sphere (mu 0.15, alpha_TPP +2.5 deg), 1024/1024 errs by at most 0.06 dB
-        (OASPL, LF, BVISPL of the bvi source), 512/1024 by 1.9 dB (LF) and 0.4 dB, 512/2048 by 0.13 dB;
-        with 512 observer samples BVISPL moves by +-0.8 dB with sub-sample shifts of the observer distance.
+        Samples of the bvi source (360, 1024). 360 = the high-frequency loads' own samples (1 deg wake steps):
+        no load harmonic is lost and the trapezoid rule is converged (1024 changes no level by 0.001 dB and no
+        harmonic within 30 dB of the loudest by 0.01 dB); the time-domain method needed 1024 source and observer
+        samples for the
+        Doppler-compressed BVI pulses, and ``tablegen noise --samples`` still sets both.
     n_span_thickness : int
-        Spanwise strips of the thickness panels (14: 12-16 strips are converged for thickness, 8 is too
-        coarse).
+        Spanwise nodes of the thickness surface (8): Gauss-Legendre nodes with the ``"gauss"`` quadrature,
+        strips with ``"panels"`` (the previous 14: 12-16 strips are converged for the panels).
     n_span_loads : int
         Spanwise strips of the loads (24: the wake-induced loads need them; 40 moves BVISPL by 1-2 dB in
         level flight, docs/wake.md).
     n_chord : int
-        Chordwise thickness panels per blade side (10; fewer is not converged).
+        Chordwise thickness nodes (or panels) per blade side (8). The Gauss surface with 8 x 8 nodes (144
+        sources with the caps) is within 0.002 dB in thickness OASPL of the converged surface integral
+        (24 x 48 nodes) and within 0.1 dB in its BVISPL up to mu 0.40; 7 x 8 is 0.22 dB off at mu 0.40. The
+        flat panels (14 strips x 10 panels, 300 sources) were 0.2 dB off in OASPL and 0.3-0.4 dB in the
+        harmonics within 30 dB of the loudest (tests/test_acoustics_harmonics.py).
     n_chord_loading : int
         Chordwise loading points (1 = compact at the quarter chord, seed §3.4.1; > 1 = eq. 3.57).
     sphere_step_deg : float
         Sphere grid step [deg] (5: the table's resolution, docs/architecture.md §3; 10 is too coarse).
     reference_radius_r : float
-        Sphere radius r_ref in rotor radii (20: far field, docs/architecture.md §2).
+        Sphere radius r_ref in rotor radii (20: far field, docs/architecture.md §2). The near-field terms of
+        Formulation 1A are kept: at 20 R dropping them moves the loading source's levels by 1.5 dB.
     inflow : {"uniform", "beddoes"}
         Inflow of the low-frequency loads (seed §3.2.1, eq. 3.45), also the baseline of the bvi source.
     wake : WakeOptions
@@ -139,6 +159,18 @@ class PointSettings:
         Sources computed (subset of :data:`SOURCES`).
     backend : {"auto", "numba", "numpy"}
         FW-H kernel.
+    method : {"harmonic", "time"}
+        "harmonic" (default): the BPF harmonics directly, the Fourier integral of each source taken in source
+        time (:func:`tablegen.acoustics.noise.rotor_harmonics`); "time": the time-domain records of
+        :func:`tablegen.acoustics.noise.rotor_noise` at ``n_t_*`` observer samples, transformed (the previous
+        path; it needs the previous resolution: 256/256, 256/256, 1024/1024 source/observer samples).
+    thickness_quadrature : {"gauss", "panels"}
+        The thickness surface integral: Gauss-Legendre nodes (:func:`tablegen.acoustics.geometry.surface_quadrature`)
+        or flat panels on the strips (the previous rule).
+    precision : {"single", "double"}
+        Arithmetic of the harmonic kernel's samples (the sums are double precision either way): single is
+        the double-precision result to 0.003 dB in every level and 0.05 dB in every harmonic above 0 dB
+        (tests/test_point.py), at about 65 % of its cost.
     """
 
     n_tau_thickness: int = 192

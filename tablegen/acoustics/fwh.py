@@ -61,6 +61,34 @@ agrees with it to round-off (tests/test_acoustics_fwh_kernel.py, 1e-10 of the pe
 
 ``bench/bench_fwh_kernel.py`` measures the kernel against a frozen copy of the previous kernel
 (``bench/baseline_fwh.py``) on the table-point sphere.
+
+Harmonics (:func:`radiate_harmonics`, the table point). For observers moving with the hub the pressure is
+periodic and p(t) = Σ_points p_k(τ(t)) with p_k the summed 1A terms above (seed eqs. 3.55, 5.1-5.4) at the
+source sample whose sound arrives at t. Its Fourier coefficient, with the change of variable t = τ + T(τ)
+(derived here: differentiating |D + V_o T| = c T gives dt/dτ = (1 − M_r)/(1 − M_o,r), M_o,r = r̂·V_o/c),
+
+    c_m = (1/P) ∫_0^P p(t) e^{−i m Ω t} dt = (1/P) Σ_points ∫_0^P p_k(τ) (dt/dτ) e^{−i m Ω (τ + T(τ))} dτ,
+
+is the integral of a smooth periodic function of τ, which the trapezoid rule on the uniform source samples
+evaluates with an error that falls faster than any power of the sample count once the samples resolve the
+integrand (its harmonics: the loads', plus about m (1 + M) from the phase). No observer-time grid, no
+interpolation: the source samples the time-domain path needs to interpolate Doppler-compressed pulses
+(1024 for the bvi source) are not needed; 360 (the loads' own) converge it. The sums
+S_h = Σ_k w_k e^{−i h θ_k} (θ_k the phase of t_k in the folded period P / fold, w_k = p_k dt/dτ / n_τ) are
+evaluated by spreading each w_k onto a uniform grid with the cubic B-spline, one FFT of the grid and the
+division by the spline's transform sinc⁴(π h / n_grid) (a non-uniform FFT): 12 grid points per harmonic
+suppress the spline's aliases to ~3e-5, and a grid that is a multiple of the samples per folded period
+maps those aliases onto the harmonic itself when the phases are uniform. Blade symmetry: blade b is blade 0
+a P/N_b later, so blade 0 folded into P/N_b gives N_b c_{h N_b} and no other harmonic (``fold``).
+
+The compiled kernel works in the frame moving with the observers (source rows Y = y − V τ, M, V·M, Y·V,
+|Y|² computed once per source sample, only dot products with X per observer), with two divisions per
+sample (:func:`_harm_geometry_py`), and in single precision by default with the reception time measured
+from the hub's own retarded time without cancellation (the grid position keeps ~1e-9 s; rounding
+τ + T ≈ 0.3 s to single precision jittered it by 3e-8 s, which leaked the loud first harmonics 110 dB
+down into the weak ones). The spreading grid and the FFT are double precision. The numpy path evaluates
+the same sums directly from the textbook terms of :func:`_integrand_numpy` (tests/test_acoustics_harmonics.py:
+the compiled kernel agrees to 5e-5 of the largest coefficient, the time-domain kernel's record to 2e-4).
 """
 
 from __future__ import annotations
@@ -428,7 +456,8 @@ def _harm_geometry_py(k, g, x0, x1, x2, xv, s0, w0, w1, w2, aa, aainv, c, cinv, 
     docstring; 1 − M_r = Z/(c num) with Z = (c − V·M) num − (d·M) den, and 1 − M_o,r = s/(c² T) (derived
     here: c² T − b − V² T = s for either form of the root), so that the Jacobian dt/dτ =
     (1 − M_r)/(1 − M_o,r) and the 1A factor 1/(r (1 − M_r)²) combine to c/(s (1 − M_r)): one division
-    v = 1/(num den Z s) gives 1/(num den) = Z s v, T, 1/T, 1/(1 − M_r) = c num² den s v and 1/s = num den Z v.
+    v = 1/(num den Z s) gives 1/(num den) = Z s v, T, 1/T, 1/(1 − M_r) = c num² den s v and 1/s = num den Z v
+    (the phase below takes a second one).
 
     The phase: T − T0 relative to the hub's retarded time T0 = (X·V + s0)/(c² − V²), without cancellation
     (derived here): s² − s0² = −Y·V (2 X·V − Y·V) + (c² − V²)(|Y|² − 2 X·Y) from small terms, so

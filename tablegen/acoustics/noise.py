@@ -8,7 +8,10 @@ at the strip centres, or :class:`SectionLoadSet` at any radii with quadrature we
 - :func:`thickness_noise` — monopole term from the panelled blade surface;
 - :func:`loading_noise` — dipole term from any strip-load history, labelled by the caller ("loading" for
   the low-frequency loads, "bvi" for a high-frequency load history from the wake model, ...);
-- :func:`rotor_noise` — both, on a common observer-time grid, with the total.
+- :func:`rotor_noise` — both, on a common observer-time grid, with the total;
+- :func:`rotor_harmonics` — for observers moving with the hub, the complex amplitudes of the revolution
+  harmonics of each source directly (the Fourier integral taken in source time, the table point's path,
+  :func:`tablegen.acoustics.fwh.radiate_harmonics`).
 
 Force convention: strip loads are the aerodynamic force ON THE BLADE per unit span [N/m] — "lift"
 normal to the flapped blade and up out of the rotor plane, "drag" in the rotor plane opposing the
