@@ -59,6 +59,8 @@ from tablegen.files import MAX_CONFIG_BYTES, file_kind, input_problem, open_prob
 from tablegen.point import METRICS, N_HARMONICS, SOURCES, Directions, PointSettings, table_point, thickness_field
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.table import (
+    ALPHA_AXIS_ATTR,
+    ALPHA_OFFSET,
     CHECK_ATTR,
     CHECK_GROUP,
     CHECK_LIMITS_DB,
@@ -67,6 +69,7 @@ from tablegen.table import (
     CHECKSUM_ALGORITHM,
     CHECKSUM_GROUP,
     CHECKSUMS_ATTR,
+    DEFAULT_RIDGE_CAP_DEG,
     ENCODING,
     FORMAT,
     FORMAT_VERSION,
@@ -75,11 +78,14 @@ from tablegen.table import (
     LEVEL_FLOOR_DB,
     MS_FLOOR,
     P_REF,
+    RIDGE_CAP_ATTR,
     SOURCE_STEP_DB,
     TOTAL_STEP_DB,
     encode_sphere,
     header_digests,
     open_table,
+    ridge_angle,
+    ridge_nodes,
 )
 from tablegen.table import point_checksum as _point_crc
 from tablegen.wake.loads import WakeOptions
@@ -149,7 +155,10 @@ class Grid:
     """A validated table grid (SI units, radians).
 
     ``text`` is the grid file's full text (stored in the table), ``ct_over_nominal`` the C_T axis in
-    multiples of :func:`nominal_ct` at the grid's density.
+    multiples of :func:`nominal_ct` at the grid's density. ``alpha_tpp`` is the second axis [rad]: alpha_TPP
+    itself, or in a ridge-aligned grid (``ridge_cap`` [rad] set, grid key ``[axes] alpha_offset_deg``) the
+    offsets delta = alpha_TPP - s(mu, C_T) of :func:`tablegen.table.ridge_angle`, whose nodes are at
+    :meth:`node_alpha_tpp`.
     """
 
     name: str
@@ -167,6 +176,18 @@ class Grid:
     description: str = ""
     source_harmonics: bool = False  # [table] source_harmonics: store the per-source harmonics too
     check: CheckSpec | None = None  # [check]: the build's own check points
+    ridge_cap: float | None = None  # [axes] ridge_cap_deg [rad] of a ridge-aligned grid; None: a plain grid
+
+    @property
+    def ridge(self) -> bool:
+        """A ridge-aligned grid: the second axis is the offset from the zero-inflow angle."""
+        return self.ridge_cap is not None
+
+    def node_alpha_tpp(self) -> np.ndarray:
+        """alpha_TPP [rad] of every node, (n_mu, n_alpha, n_ct)."""
+        if self.ridge_cap is None:
+            return np.broadcast_to(self.alpha_tpp[None, :, None], self.shape).copy()
+        return ridge_nodes(self.mu, self.alpha_tpp, self.ct, self.ridge_cap)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -204,7 +225,7 @@ _CHECK_KEYS = {"points", "seed", "cell_centres", "directions"}
 #: Largest number of check points and of directions per check point.
 MAX_CHECK_POINTS = 100_000
 MAX_CHECK_DIRECTIONS = 10_000
-_AXES_KEYS = {"mu", "alpha_tpp_deg", "ct", "ct_over_nominal"}
+_AXES_KEYS = {"mu", "alpha_tpp_deg", "alpha_offset_deg", "ridge_cap_deg", "ct", "ct_over_nominal"}
 _ATM_KEYS = {"altitude_m", "isa_dt"}
 #: [point] keys: PointSettings fields given as themselves ("wake" is the [point.wake] table).
 _POINT_KEYS = {f.name for f in fields(PointSettings)} - {"wake", "sources"}
@@ -346,12 +367,31 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     rho, c = float(atm.density), float(atm.speed_of_sound)
     if not 0.05 < rho < 2.0:
         raise InputRangeError(f"{where}: [atmosphere] gives a density of {rho:.4g} kg/m^3; expected 0.05..2.0")
-    for k in ("mu", "alpha_tpp_deg"):
-        if k not in axes:
-            raise InputRangeError(f"{where}: axes.{k} missing; expected a list")
+    if "mu" not in axes:
+        raise InputRangeError(f"{where}: axes.mu missing; expected a list")
+    ridge = "alpha_offset_deg" in axes
+    if ridge and "alpha_tpp_deg" in axes:
+        raise InputRangeError(f"{where}: axes: give exactly one of alpha_tpp_deg and alpha_offset_deg (a "
+                              "ridge-aligned grid); expected one list")  # fmt: skip
+    if not ridge and "alpha_tpp_deg" not in axes:
+        raise InputRangeError(f"{where}: axes.alpha_tpp_deg missing; expected a list (or alpha_offset_deg, a "
+                              "ridge-aligned grid)")  # fmt: skip
+    if "ridge_cap_deg" in axes and not ridge:
+        raise InputRangeError(f"{where}: axes.ridge_cap_deg: {axes['ridge_cap_deg']!r} without "
+                              "axes.alpha_offset_deg; expected it only in a ridge-aligned grid")  # fmt: skip
     mu = _axis(where, "mu", axes["mu"], 0.0, MU_MAX, False, "the model's advance-ratio limit, seed §3.2.1")
     amax = math.degrees(ALPHA_MAX)
-    alpha = np.radians(_axis(where, "alpha_tpp_deg", axes["alpha_tpp_deg"], -amax, amax, False, "degrees"))
+    cap = None
+    if ridge:
+        cap_deg = _typed(f"{where}: axes.ridge_cap_deg", axes.get("ridge_cap_deg", DEFAULT_RIDGE_CAP_DEG), 0.0)
+        if not (math.isfinite(cap_deg) and 0.0 < cap_deg <= amax):
+            raise InputRangeError(f"{where}: axes.ridge_cap_deg: {cap_deg:g}; expected a cap of the zero-inflow "
+                                  f"angle in (0, {amax:g}] deg")  # fmt: skip
+        cap = math.radians(cap_deg)
+        alpha = np.radians(_axis(where, "alpha_offset_deg", axes["alpha_offset_deg"], -2.0 * amax, amax, False,
+                                 "degrees from the zero-inflow angle"))  # fmt: skip
+    else:
+        alpha = np.radians(_axis(where, "alpha_tpp_deg", axes["alpha_tpp_deg"], -amax, amax, False, "degrees"))
     ct0 = nominal_ct(aircraft, rho)
     if ("ct" in axes) == ("ct_over_nominal" in axes):
         raise InputRangeError(f"{where}: axes: give exactly one of ct and ct_over_nominal; expected one list")
@@ -365,6 +405,8 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     if n > MAX_POINTS:
         raise InputRangeError(f"{where}: axes: {mu.size} x {alpha.size} x {ct.size} = {n} points; expected at "
                               f"most {MAX_POINTS}")  # fmt: skip
+    if ridge:
+        _ridge_nodes_inside(where, mu, alpha, ct, cap, ct0)
     settings = _point_settings(where, data.get("point", {}))
     table_tab = data.get("table", {})
     if not isinstance(table_tab, dict):
@@ -378,7 +420,25 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
             raise InputRangeError(f"{where}: check: {n_cells} cell centres + {check.points} points; expected at "
                                   f"most {MAX_CHECK_POINTS} check points")  # fmt: skip
     return Grid(name, str(p), text, mu, alpha, ct, float(alt), float(dt), rho, c, ct0, settings, description,
-                bool(source_harmonics), check)  # fmt: skip
+                bool(source_harmonics), check, cap)  # fmt: skip
+
+
+def _ridge_nodes_inside(where: str, mu, offset, ct, cap: float, ct0: float) -> None:
+    """Every node of a ridge-aligned grid within the model's alpha_TPP range, else one line naming the first
+    node outside it (in (mu, offset, C_T) order): a grid that would give failed points is refused before any
+    work, as an axis value outside the model's range is."""
+    nodes = ridge_nodes(mu, offset, ct, cap)
+    bad = np.argwhere(np.abs(nodes) > ALPHA_MAX + 1e-12)
+    if bad.size:
+        i, j, k = (int(v) for v in bad[0])
+        s = math.degrees(float(ridge_angle(mu[i], ct[k], cap)))
+        amax = math.degrees(ALPHA_MAX)
+        raise InputRangeError(
+            f"{where}: axes.alpha_offset_deg: {math.degrees(offset[j]):g} at mu {mu[i]:g}, C_T {ct[k] / ct0:.4g} x "
+            f"nominal puts the node at alpha_TPP {math.degrees(nodes[i, j, k]):.4g} deg (zero-inflow angle "
+            f"{s:.4g} deg + {math.degrees(offset[j]):g}); expected every node's alpha_TPP within [-{amax:g}, "
+            f"{amax:g}] deg (the model's range): narrow the offsets or lower axes.ridge_cap_deg "
+            f"({len(bad)} of {nodes.size} nodes outside)")
 
 
 def _check_spec(where: str, tab) -> CheckSpec:
@@ -407,7 +467,9 @@ class Unit:
     """One work unit: the (mu, alpha_TPP) column (i_mu, i_alpha) with all C_T of the grid.
 
     Everything a worker needs travels with it (the aircraft, the settings and the medium), so a unit can be
-    computed in another process or on another machine.
+    computed in another process or on another machine. In a ridge-aligned grid ``alpha_tpp`` is the column's
+    offset delta and ``node_alpha_tpp`` the alpha_TPP of each of its C_T points, s(mu, C_T_k) + delta (empty in a
+    plain grid: every point at ``alpha_tpp``).
     """
 
     i_mu: int
@@ -420,6 +482,7 @@ class Unit:
     density: float
     speed_of_sound: float
     single_thread: bool = False
+    node_alpha_tpp: tuple = ()
 
     @property
     def name(self) -> str:
@@ -457,17 +520,23 @@ def compute_unit(unit: Unit) -> dict:
     """Compute one column with :func:`tablegen.point.table_point` (``catch=True``); returns plain arrays.
 
     Thickness noise is computed once, at the column's middle C_T, and reused for every C_T. If that fails
-    (e.g. a supersonic blade tip), each point computes its own (and fails or not on its own).
+    (e.g. a supersonic blade tip), each point computes its own (and fails or not on its own). In a
+    ridge-aligned column each point is at its own alpha_TPP (``unit.node_alpha_tpp``); the thickness noise of
+    the middle point (its mu and alpha_TPP) is reused for all of them (docs/table-format.md, "Ridge-aligned
+    grids": at most 0.07 dB BVISPL, 0.14 dB OASPL on loud directions).
     """
     if unit.single_thread:
         _limit_threads()
     t0, c0 = time.perf_counter(), time.process_time()
     ac, s = unit.aircraft, unit.settings
     cts = np.asarray(unit.ct, dtype=float)
+    ridge = bool(unit.node_alpha_tpp)
+    alphas = [float(a) for a in unit.node_alpha_tpp] if ridge else [unit.alpha_tpp] * cts.size
+    mid_k = (cts.size - 1) // 2
     thick = None
     if "thickness" in s.sources:
         with contextlib.suppress(UserError):
-            mid = tpp_condition(ac, unit.mu, unit.alpha_tpp, float(cts[(cts.size - 1) // 2]), unit.density)
+            mid = tpp_condition(ac, unit.mu, alphas[mid_k], float(cts[mid_k]), unit.density)
             thick = thickness_field(ac, mid, None, s, unit.speed_of_sound)
     n_ct = cts.size
     out = None
@@ -475,8 +544,9 @@ def compute_unit(unit: Unit) -> dict:
     reasons = []
     state = np.full((len(STATE_NAMES), n_ct), np.nan)
     for k, ct in enumerate(cts):
-        res = table_point(ac, unit.mu, unit.alpha_tpp, float(ct), rho=unit.density,
-                          speed_of_sound=unit.speed_of_sound, settings=s, thickness=thick, catch=True)  # fmt: skip
+        th = replace(thick, alpha_tpp=alphas[k]) if ridge and thick is not None else thick  # the reuse, said
+        res = table_point(ac, unit.mu, alphas[k], float(ct), rho=unit.density,
+                          speed_of_sound=unit.speed_of_sound, settings=s, thickness=th, catch=True)  # fmt: skip
         shape = res.directions.shape
         if out is None:
             out = {
@@ -510,6 +580,8 @@ def compute_unit(unit: Unit) -> dict:
         reason=np.array(reasons, dtype=str), wall_s=np.float64(time.perf_counter() - t0),
         cpu_s=np.float64(time.process_time() - c0),
     )  # fmt: skip
+    if ridge:
+        out["node_alpha_tpp"] = np.asarray(alphas, dtype=np.float64)
     return out
 
 
@@ -541,7 +613,8 @@ def check_units(grid: Grid, aircraft: Aircraft) -> list[CheckUnit]:
     in C order of (i_mu, i_alpha, i_ct); an axis of one node has one cell, at its node), then ``points`` random
     states uniform in each axis between its first and last node (``numpy.random.default_rng(seed)``). Check
     point c has ``directions`` random directions uniform over the sphere (``default_rng([seed, c])``:
-    azimuth uniform in [0, 2 pi), sin(elevation) uniform in [-1, 1])."""
+    azimuth uniform in [0, 2 pi), sin(elevation) uniform in [-1, 1]). In a ridge-aligned grid the second axis
+    is the offset: a check state's alpha_TPP is s(mu, C_T) + its offset."""
     spec = grid.check
     if spec is None:
         return []
@@ -554,6 +627,10 @@ def check_units(grid: Grid, aircraft: Aircraft) -> list[CheckUnit]:
         rng = np.random.default_rng(spec.seed)
         draws = [rng.uniform(a[0], a[-1], spec.points) if a.size > 1 else np.full(spec.points, a[0]) for a in axes]
         states += [(float(x), float(y), float(z)) for x, y, z in zip(*draws, strict=True)]
+    if grid.ridge and states:
+        m, d, c = (np.array(v, dtype=np.float64) for v in zip(*states, strict=True))
+        a = ridge_angle(m, c, grid.ridge_cap) + d
+        states = [(float(x), float(y), float(z)) for x, y, z in zip(m, a, c, strict=True)]
     out = []
     for c, (mu, al, ct) in enumerate(states):
         rng = np.random.default_rng([spec.seed, c])
@@ -787,6 +864,9 @@ def _read_unit(path: Path, unit: Unit, expect: _Expect) -> tuple[dict | None, st
     if d["mu"].item() != unit.mu or d["alpha_tpp"].item() != unit.alpha_tpp or d["ct"].tolist() != list(unit.ct):
         return None, (f"holds mu {d['mu'].item():.6g}, alpha_TPP {math.degrees(d['alpha_tpp'].item()):.6g} deg "
                       "and C_T values other than the grid's at its place")  # fmt: skip
+    if unit.node_alpha_tpp and not (_is(d.get("node_alpha_tpp", np.zeros(0)), "f", (n_ct,))
+                                    and d["node_alpha_tpp"].tolist() == list(unit.node_alpha_tpp)):
+        return None, "holds other alpha_TPP values of its ridge-aligned column than the grid's at its place"
     if not (np.array_equal(d["azimuth"], expect.azimuth) and np.array_equal(d["elevation"], expect.elevation)):
         return None, "holds another sphere than the grid's point settings give"
     if not (np.all((d["status"] == 1) | (d["status"] == 2)) and math.isfinite(d["bpf"].item())):
@@ -1100,8 +1180,12 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
         a["metrics"] = np.array(METRICS, dtype=str_dt)
         a["n_harmonics"] = np.int64(N_HARMONICS)
         a["bands_json"] = json.dumps(BANDS)
+        if grid.ridge:  # a plain table has neither attribute (its second axis is alpha_TPP, as before)
+            a[ALPHA_AXIS_ATTR] = ALPHA_OFFSET
+            a[RIDGE_CAP_ATTR] = float(grid.ridge_cap)
         ax = f.create_group("axes")
-        for name, values, unit in (("mu", grid.mu, "1"), ("alpha_tpp", grid.alpha_tpp, "rad"), ("ct", grid.ct, "1"),
+        second = ALPHA_OFFSET if grid.ridge else "alpha_tpp"
+        for name, values, unit in (("mu", grid.mu, "1"), (second, grid.alpha_tpp, "rad"), ("ct", grid.ct, "1"),
                                    ("azimuth", az, "rad"), ("elevation", el, "rad")):  # fmt: skip
             ax.create_dataset(name, data=np.asarray(values, dtype=np.float64)).attrs["unit"] = unit
         kw = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
@@ -1396,9 +1480,11 @@ def _result_key(res: dict) -> tuple:
 
 def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, scheduler, force, progress, log,
            t_start) -> BuildSummary:  # fmt: skip
+    nodes = grid.node_alpha_tpp() if grid.ridge else None
     units = [
         Unit(i, j, float(grid.mu[i]), float(grid.alpha_tpp[j]), tuple(float(c) for c in grid.ct), aircraft,
-             grid.settings, grid.density, grid.speed_of_sound)
+             grid.settings, grid.density, grid.speed_of_sound,
+             node_alpha_tpp=() if nodes is None else tuple(float(x) for x in nodes[i, j]))
         for i in range(grid.mu.size) for j in range(grid.alpha_tpp.size)
     ]  # fmt: skip
     cunits = check_units(grid, aircraft)
@@ -1435,8 +1521,9 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
         else:
             executor = "this process"
         checking = f" and {len(cunits)} check points" if cunits else ""
+        axes_said = "(mu, alpha_TPP offset from the ridge, C_T)" if grid.ridge else "(mu, alpha_TPP, C_T)"
         log(f"tablegen build: {grid.name}: {grid.shape[0]} x {grid.shape[1]} x {grid.shape[2]} points "
-            f"(mu, alpha_TPP, C_T) in {len(units)} units{checking}; {reused} done in {parts}, {len(todo)} to "
+            f"{axes_said} in {len(units)} units{checking}; {reused} done in {parts}, {len(todo)} to "
             f"compute on {executor}")  # fmt: skip
         done_points = (len(units) - (len(todo) - todo_check)) * n_ct + (len(cunits) - todo_check)
         bar = _Progress(grid.n_points + len(cunits), done_points, progress)
@@ -1472,6 +1559,7 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
     summary = BuildSummary(str(out), grid.name, grid.shape, (0, 0))
     import h5py
 
+    node_alpha = grid.node_alpha_tpp()
     with h5py.File(out, "r") as f:
         summary.n_directions = (int(f["axes/azimuth"].size), int(f["axes/elevation"].size))
         st = f["state/status"][...]
@@ -1481,8 +1569,10 @@ def _build(aircraft, aircraft_text, grid, out, parts, want, n_workers, client, s
                 reason = rs[idx]
                 reason = reason.decode() if isinstance(reason, bytes) else str(reason)
                 summary.failures.append({"mu": float(grid.mu[idx[0]]),
-                                         "alpha_tpp_deg": round(math.degrees(grid.alpha_tpp[idx[1]]), 6),
-                                         "ct": float(grid.ct[idx[2]]), "reason": reason})  # fmt: skip
+                                         "alpha_tpp_deg": round(math.degrees(node_alpha[tuple(idx)]), 6),
+                                         "ct": float(grid.ct[idx[2]]), "reason": reason,
+                                         **({"alpha_offset_deg": round(math.degrees(grid.alpha_tpp[idx[1]]), 6)}
+                                            if grid.ridge else {})})  # fmt: skip
     if cunits:
         with open_table(out, cache_bytes=0) as t:
             summary.check = t.check_report()

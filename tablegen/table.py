@@ -166,6 +166,47 @@ REQUIRED_ATTRS = (
 )  # fmt: skip
 _ANGLE_TOL = 1e-9
 REBUILD = "rebuild it with tablegen build"
+#: Root attribute of a ridge-aligned table (docs/table-format.md, "Ridge-aligned grids"): the coordinate of its
+#: second axis, "alpha_offset" (the dataset /axes/alpha_offset [rad]: delta = alpha_TPP - s(mu, C_T)). A plain
+#: table has no such attribute: its second axis is alpha_TPP itself (/axes/alpha_tpp).
+ALPHA_AXIS_ATTR = "alpha_axis"
+ALPHA_OFFSET = "alpha_offset"
+#: Root attribute of a ridge-aligned table: the cap of its zero-inflow angle s [rad].
+RIDGE_CAP_ATTR = "ridge_cap_rad"
+#: The cap of the zero-inflow angle when a grid file does not give one [deg].
+DEFAULT_RIDGE_CAP_DEG = 15.0
+#: A state's offset within this of a node's [rad] is read as the node's (the round-off of s + delta - s).
+_SNAP_RAD = 1e-12
+
+
+def ridge_angle(mu, ct, cap):
+    """The zero-inflow TPP angle of momentum theory s(mu, C_T) = min(atan(C_T / (2 mu^2)), cap) [rad] (cap at
+    mu = 0), where the wake stays in the rotor plane and the BVI is strongest: the origin of a ridge-aligned
+    table's offset axis. numpy arrays (broadcast) or floats; C_T > 0."""
+    mu, ct = np.asarray(mu, dtype=np.float64), np.asarray(ct, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.minimum(np.arctan(ct / (2.0 * mu * mu)), cap)
+    return np.where(mu > 0.0, s, cap)
+
+
+def ridge_nodes(mu, offset, ct, cap) -> np.ndarray:
+    """alpha_TPP [rad] of every node (mu_i, delta_j, C_T_k) of a ridge-aligned grid: s(mu_i, C_T_k) + delta_j,
+    shape (n_mu, n_offset, n_ct). The build and the reader both use this one function."""
+    mu, offset, ct = (np.asarray(v, dtype=np.float64).ravel() for v in (mu, offset, ct))
+    return ridge_angle(mu[:, None, None], ct[None, None, :], float(cap)) + offset[None, :, None]
+
+
+def _ridge_angle_1(mu: float, ct: float, cap: float) -> float:
+    """:func:`ridge_angle` of one state on Python floats (the per-call path)."""
+    return cap if mu <= 0.0 else min(math.atan(ct / (2.0 * mu * mu)), cap)
+
+
+def _snap_1(x: float, ax: list) -> float:
+    i = bisect_right(ax, x)
+    for j in (i - 1, i):
+        if 0 <= j < len(ax) and abs(x - ax[j]) <= _SNAP_RAD:
+            return ax[j]
+    return x
 
 
 class TableWarning(UserWarning):
@@ -346,11 +387,14 @@ class Lookup:
         [Pa^2] with a last axis of 40; the full sphere (n_az, n_el); or, for :meth:`Table.state`, a dict of
         the rotor-state values. NaN where ``failed_point``.
     mu, alpha_tpp, ct : float
-        The state the table was read at (the requested one clamped to the grid) [-, rad, -].
+        The state the table was read at (the requested one clamped to the grid) [-, rad, -]. In a ridge-aligned
+        table alpha_tpp is s(mu, C_T) + the clamped offset at the clamped mu and C_T.
     requested : tuple of float
         The requested (mu, alpha_tpp, ct).
     side : tuple of int
-        Per axis (mu, alpha_tpp, ct): -1 below the grid, +1 above it (clamped), 0 inside.
+        Per axis (mu, alpha_tpp, ct): -1 below the grid, +1 above it (clamped), 0 inside. In a ridge-aligned
+        table alpha_tpp is outside when its offset from s(mu, C_T) (at the clamped mu and C_T) is outside the
+        offset axis: the alpha_TPP range the grid covers at that mu and C_T.
     outside_envelope : bool
         Any axis clamped.
     failed_point : bool
@@ -441,7 +485,12 @@ class Table:
     Attributes (read at open)
     -------------------------
     path : Path
-    mu, alpha_tpp, ct, azimuth, elevation : (n,) float64 axes [-, rad, -, rad, rad]
+    mu, alpha_tpp, ct, azimuth, elevation : (n,) float64 axes [-, rad, -, rad, rad]; ``alpha_tpp`` is None in a
+        ridge-aligned table, whose second axis is ``alpha_offset``
+    alpha_axis : str, the coordinate of the second axis: "alpha_tpp", or "alpha_offset" (ridge-aligned)
+    alpha_offset : (n_alpha,) float64 offsets delta = alpha_TPP - s(mu, C_T) [rad] of a ridge-aligned table (None
+        in a plain table); ``ridge_cap`` the cap of s [rad] (None in a plain table)
+    node_alpha_tpp : (n_mu, n_alpha, n_ct) float64 alpha_TPP of every grid point [rad]
     shape : (n_mu, n_alpha, n_ct, n_az, n_el)
     sources, metrics : tuple of str
     n_harmonics : int
@@ -523,13 +572,14 @@ class Table:
             raise TableError(f"table {name!r}: root attribute(s) {', '.join(missing)} missing; expected every "
                              f"attribute of format version {ver}")
         self.attrs = {k: _plain(v) for k, v in a.items()}
+        self._read_alpha_axis(name)
         # axes
         axes = {}
         for ax in AXES:
-            key = f"axes/{ax}"
+            key = f"axes/{ALPHA_OFFSET if ax == 'alpha_tpp' and self.ridge_cap is not None else ax}"
             if key not in f or not hasattr(f[key], "shape"):
                 raise TableError(f"table {name!r}: dataset /{key} missing; expected the five axes "
-                                 f"{', '.join(AXES)}")
+                                 f"{', '.join(key.split('/')[1] if a == 'alpha_tpp' else a for a in AXES)}")
             ds = f[key]
             unit = _text(ds.attrs.get("unit", ""))
             if unit != _AXIS_UNITS[ax]:
@@ -546,7 +596,12 @@ class Table:
         if abs(el[0] + 0.5 * math.pi) > _ANGLE_TOL or abs(el[-1] - 0.5 * math.pi) > _ANGLE_TOL or el.size < 3:
             raise TableError(f"table {name!r}: /axes/elevation spans {el[0]:g}..{el[-1]:g} rad; expected -pi/2 "
                              "to +pi/2 with both poles")
-        self.mu, self.alpha_tpp, self.ct, self.azimuth, self.elevation = (axes[k] for k in AXES)
+        self.mu, self._axis2, self.ct, self.azimuth, self.elevation = (axes[k] for k in AXES)
+        ridge = self.ridge_cap is not None
+        self.alpha_tpp = None if ridge else self._axis2
+        self.alpha_offset = self._axis2 if ridge else None
+        self.node_alpha_tpp = ridge_nodes(self.mu, self._axis2, self.ct, self.ridge_cap) if ridge else \
+            np.broadcast_to(self._axis2[None, :, None], (self.mu.size, self._axis2.size, self.ct.size)).copy()
         self.shape = tuple(axes[k].size for k in AXES)
         n3 = self.shape[:3]
         # names
@@ -601,12 +656,34 @@ class Table:
                                  "(status 1); expected a finite value")
         self._read_check(name)
         # precomputed for the per-call path
-        self._axes3 = [self.mu.tolist(), self.alpha_tpp.tolist(), self.ct.tolist()]
+        self._axes3 = [self.mu.tolist(), self._axis2.tolist(), self.ct.tolist()]
         self._strides = (n3[1] * n3[2], n3[2], 1)
         n_az, n_el = self.shape[3:]
         self._az_ext = np.append(az, az[0] + 2 * math.pi)
         self._n_az, self._n_el = n_az, n_el
         self._az_list, self._el_list = self._az_ext.tolist(), np.asarray(self.elevation, float).tolist()
+
+    def _read_alpha_axis(self, name: str) -> None:
+        """The coordinate of the second axis: alpha_TPP (no attribute) or, with ``alpha_axis = "alpha_offset"``
+        and ``ridge_cap_rad``, the offset from the zero-inflow angle (a ridge-aligned table)."""
+        a = self.attrs
+        self.ridge_cap = None
+        self.alpha_axis = "alpha_tpp"
+        if ALPHA_AXIS_ATTR not in a:
+            if RIDGE_CAP_ATTR in a:
+                raise TableError(f"table {name!r}: root attribute {RIDGE_CAP_ATTR} without {ALPHA_AXIS_ATTR}; "
+                                 f"expected both (a ridge-aligned table) or neither")
+            return
+        kind = a[ALPHA_AXIS_ATTR]
+        if kind != ALPHA_OFFSET:
+            raise TableError(f"table {name!r}: root attribute {ALPHA_AXIS_ATTR} is {kind!r}; expected "
+                             f"{ALPHA_OFFSET!r} (a ridge-aligned table) or no such attribute")
+        cap = a.get(RIDGE_CAP_ATTR)
+        if not (isinstance(cap, float | int) and not isinstance(cap, bool) and 0.0 < cap <= 0.5 * math.pi):
+            raise TableError(f"table {name!r}: root attribute {RIDGE_CAP_ATTR} is {cap!r}; expected the cap of the "
+                             "zero-inflow angle in (0, pi/2] rad in a ridge-aligned table")
+        self.ridge_cap = float(cap)
+        self.alpha_axis = ALPHA_OFFSET
 
     def _point_dataset(self, name, key, path, shape) -> None:
         """A levels or harmonics dataset: its shape, uint16 codes, and its encoding attributes (checked)."""
@@ -761,8 +838,10 @@ class Table:
         (the first ``n_reasons`` failed points in file order)."""
         failed = np.argwhere(self.status == STATUS_FAILED)
         first = [{"index": [int(i) for i in ijk], "mu": float(self.mu[ijk[0]]),
-                  "alpha_tpp": float(self.alpha_tpp[ijk[1]]), "ct": float(self.ct[ijk[2]]),
-                  "reason": str(self.reasons[tuple(ijk)])} for ijk in failed[:n_reasons]]  # fmt: skip
+                  "alpha_tpp": float(self.node_alpha_tpp[tuple(ijk)]), "ct": float(self.ct[ijk[2]]),
+                  "reason": str(self.reasons[tuple(ijk)]),
+                  **({} if self.ridge_cap is None else {"alpha_offset": float(self._axis2[ijk[1]])})}
+                 for ijk in failed[:n_reasons]]  # fmt: skip
         return {"points": int(self.status.size), "ok": int(np.sum(self.status == STATUS_OK)),
                 "failed": int(failed.shape[0]), "failed_first": first}  # fmt: skip
 
@@ -833,7 +912,7 @@ class Table:
 
         def where():
             return (f"{ds.name} at point ({i}, {j}, {k}) (mu {self.mu[i]:.6g}, alpha_TPP "
-                    f"{math.degrees(self.alpha_tpp[j]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
+                    f"{math.degrees(self.node_alpha_tpp[i, j, k]):.6g} deg, C_T {self.ct[k]:.6g})")  # fmt: skip
 
         try:
             z = np.ascontiguousarray(ds[i, j, k], dtype="<u2")
@@ -920,8 +999,17 @@ class Table:
         memo = self._where_memo
         if memo is not None and memo[0] == req:
             return memo[1]
+        vals = req
+        cap = self.ridge_cap
+        if cap is not None:  # ridge-aligned: the second coordinate is the offset from s at the clamped mu, C_T
+            for name, x in zip(AXES[:3], req, strict=True):
+                if not math.isfinite(x):
+                    raise InputRangeError(f"{name}: {x!r}; expected a finite number")
+            amu, act = self._axes3[0], self._axes3[2]
+            s_ridge = _ridge_angle_1(min(max(req[0], amu[0]), amu[-1]), min(max(req[2], act[0]), act[-1]), cap)
+            vals = (req[0], _snap_1(req[1] - s_ridge, self._axes3[1]), req[2])
         idx, ts, clamped, side = [], [], [], []
-        for name, x, ax in zip(AXES[:3], req, self._axes3, strict=True):
+        for name, x, ax in zip(AXES[:3], vals, self._axes3, strict=True):
             if not math.isfinite(x):
                 raise InputRangeError(f"{name}: {x!r}; expected a finite number")
             s = 0
@@ -958,6 +1046,8 @@ class Table:
                         failed.append((idx[0] + di, idx[1] + dj, idx[2] + dk))
         cs0, cs1 = self._cell_strides
         cell = idx[0] * cs0 + idx[1] * cs1 + idx[2]
+        if cap is not None:
+            clamped[1] = s_ridge + clamped[1]
         w = _Where(tuple(corners), tuple(clamped), req, tuple(side), tuple(failed), cell)
         self._where_memo = (req, w)
         return w
@@ -979,6 +1069,21 @@ class Table:
                 "max_error_db": {"total": None if tot is None else 0.5 * tot,
                                  "per_source": None if per is None else 0.5 * per}}  # fmt: skip
 
+    def _second(self, mu, alpha_tpp, ct) -> np.ndarray:
+        """The second coordinate of states (float64 arrays): alpha_TPP itself in a plain table; in a ridge-aligned
+        one the offset alpha_TPP - s(mu, C_T) at the clamped mu and C_T, within 1e-12 rad of a node snapped to
+        it (what :meth:`_where` does state by state)."""
+        if self.ridge_cap is None:
+            return alpha_tpp
+        amu, act, ax = self._axes3[0], self._axes3[2], self._axis2
+        d = alpha_tpp - ridge_angle(np.clip(mu, amu[0], amu[-1]), np.clip(ct, act[0], act[-1]), self.ridge_cap)
+        n = ax.size
+        i = np.searchsorted(ax, d, side="right")
+        for j in (np.clip(i - 1, 0, n - 1), np.clip(i, 0, n - 1)):
+            with np.errstate(invalid="ignore"):
+                d = np.where(np.abs(d - ax[j]) <= _SNAP_RAD, ax[j], d)
+        return d
+
     # ------------------------------------------------------------------------------------ the table's error
     def cell(self, mu, alpha_tpp, ct) -> tuple:
         """The grid cell (i_mu, i_alpha, i_ct) of a state, clamped to the grid as a look-up is: cell i of an
@@ -992,7 +1097,8 @@ class Table:
         """The build's measured interpolation error in the grid cell of each state (arrays of states, clamped
         to the grid as a look-up is): ``{metric: array [dB]}`` for :data:`CHECK_METRICS` (NaN where nothing
         was measured: ``Lookup.interp_error_db`` state by state, e.g. for a replay's series)."""
-        x = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (mu, alpha_tpp, ct)))
+        x = list(np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (mu, alpha_tpp, ct))))
+        x[1] = self._second(*x)
         shape = x[0].shape
         if not self.check_cells:
             return {m: np.full(shape, np.nan) for m in CHECK_METRICS}
@@ -1039,8 +1145,13 @@ class Table:
         for ijk in np.argwhere(over):
             i, j, k = (int(v) for v in ijk)
             ct = span(self.ct, k)
-            above.append({"cell": [i, j, k], "mu": span(self.mu, i),
-                          "alpha_tpp_deg": [math.degrees(v) for v in span(self.alpha_tpp, j)], "ct": ct,
+            if self.ridge_cap is None:
+                alpha = {"alpha_tpp_deg": [math.degrees(v) for v in span(self._axis2, j)]}
+            else:  # the alpha_TPP range of the cell's corners, and its offsets
+                corner = self.node_alpha_tpp[i:i + 2, j:j + 2, k:k + 2]
+                alpha = {"alpha_tpp_deg": [math.degrees(float(corner.min())), math.degrees(float(corner.max()))],
+                         "alpha_offset_deg": [math.degrees(v) for v in span(self._axis2, j)]}
+            above.append({"cell": [i, j, k], "mu": span(self.mu, i), **alpha, "ct": ct,
                           "ct_over_nominal": [v / ct0 for v in ct], "count": int(count[i, j, k]),
                           **{m: _nan_none(cells[m][i, j, k]) for m in CHECK_METRICS}})  # fmt: skip
         above.sort(key=lambda c: -max((c[m] or 0.0) / lim.get(m, math.inf) for m in CHECK_METRICS))
@@ -1180,6 +1291,7 @@ class Table:
         index = directions.index.reshape(n, k, 4)
         weight = directions.weight.reshape(n, k, 4)
         finite = np.isfinite(x[0]) & np.isfinite(x[1]) & np.isfinite(x[2])
+        x[1] = self._second(*x)
         outside = np.zeros(n, dtype=bool)
         cell, frac = [], []
         for v, ax in zip(x, self._axes3, strict=True):

@@ -4,7 +4,8 @@ Axes (count, range, unit), status counts (ok / failed, with the first few failur
 (aircraft, grid, point settings, reference radius, atmosphere, code version, creation time) and the file
 size. Human text by default; ``--json`` prints one object with stable keys (``file``, ``file_size_bytes``,
 ``format``, ``format_version``, ``complete``, ``axes``, ``sources``, ``metrics``, ``n_harmonics``,
-``status``, ``provenance``, ``checksums``, ``harmonic_sources``, ``storage``, ``check``). A file that is not a
+``status``, ``provenance``, ``checksums``, ``harmonic_sources``, ``storage``, ``check``, ``alpha_axis``,
+``ridge``; a ridge-aligned table lists its second axis as ``axes.alpha_offset``). A file that is not a
 complete table is refused with one line (exit 2), a table of an older format version with the command that
 rebuilds it. ``--verify`` also reads every grid point of every dataset and checks it against its checksum
 and, at an ok point, its values (no NaN code); it exits 2 with one line naming the bad datasets and points.
@@ -28,7 +29,9 @@ from tablegen.table import AXES, TableWarning, open_table
 N_REASONS = 5
 #: Cells above the check limits listed in the text (--json lists all).
 N_CELLS = 20
-_ANGLES = ("alpha_tpp", "azimuth", "elevation")
+_ANGLES = ("alpha_tpp", "alpha_offset", "azimuth", "elevation")
+#: mu values whose alpha_TPP range the text lists for a ridge-aligned table (--json lists every mu).
+N_RIDGE_MU = 6
 
 
 def register(sub) -> None:
@@ -50,6 +53,8 @@ def table_info(t) -> dict:
     """The ``--json`` record of an open :class:`tablegen.table.Table`."""
     axes = {}
     for name in AXES:
+        if name == "alpha_tpp" and t.ridge_cap is not None:
+            name = "alpha_offset"
         v = getattr(t, name)
         rec = {"count": int(v.size), "min": float(v[0]), "max": float(v[-1]),
                "unit": "rad" if name in _ANGLES else "1", "values": [float(x) for x in v]}  # fmt: skip
@@ -76,7 +81,19 @@ def table_info(t) -> dict:
         "harmonic_sources": list(t.harmonic_sources),
         "storage": t.storage(),
         "check": t.check_report(),
+        "alpha_axis": t.alpha_axis,
+        "ridge": _ridge(t),
     }
+
+
+def _ridge(t) -> dict | None:
+    """A ridge-aligned table's cap and the alpha_TPP range its nodes cover at each mu (None for a plain one)."""
+    if t.ridge_cap is None:
+        return None
+    a = t.node_alpha_tpp
+    return {"cap_deg": math.degrees(t.ridge_cap),
+            "alpha_tpp_deg_by_mu": [{"mu": float(m), "min_deg": math.degrees(float(a[i].min())),
+                                     "max_deg": math.degrees(float(a[i].max()))} for i, m in enumerate(t.mu)]}
 
 
 def _size(n: int) -> str:
@@ -110,12 +127,20 @@ def _text(info: dict) -> str:
                          "(stored in rad)")
         else:
             lines.append(f"  {name:10s} {a['count']:4d}  {a['min']:9.4g} .. {a['max']:.4g} [{a['unit']}]")
+    r = info.get("ridge")
+    if r:
+        by = r["alpha_tpp_deg_by_mu"]
+        pick = sorted({round(i * (len(by) - 1) / max(N_RIDGE_MU - 1, 1)) for i in range(N_RIDGE_MU)})
+        lines.append(f"  ridge-aligned: alpha_TPP = s(mu, C_T) + alpha_offset, s = min(atan(C_T / (2 mu^2)), "
+                     f"{r['cap_deg']:g} deg); alpha_TPP covered: " + ", ".join(
+                         f"mu {by[i]['mu']:.4g} {by[i]['min_deg']:.3g}..{by[i]['max_deg']:.3g} deg" for i in pick))
     lines.append(f"sources: {', '.join(info['sources'])}; metrics: {', '.join(info['metrics'])}; "
                  f"harmonics: BPF 1..{info['n_harmonics']}")
     s = info["status"]
     lines.append(f"status: {s['points']} points, {s['ok']} ok, {s['failed']} failed")
     for f in s["failed_first"]:
-        lines.append(f"  failed at mu {f['mu']:.4g}, alpha_TPP {math.degrees(f['alpha_tpp']):.4g} deg, "
+        off = f" (offset {math.degrees(f['alpha_offset']):.4g} deg)" if "alpha_offset" in f else ""
+        lines.append(f"  failed at mu {f['mu']:.4g}, alpha_TPP {math.degrees(f['alpha_tpp']):.4g} deg{off}, "
                      f"C_T {f['ct']:.4g}: {f['reason']}")
     if s["failed"] > len(s["failed_first"]):
         lines.append(f"  ... and {s['failed'] - len(s['failed_first'])} more")
@@ -154,8 +179,11 @@ def _check_lines(c) -> list[str]:
     for cell in above[:N_CELLS]:
         a0, a1 = cell["alpha_tpp_deg"]
         k0, k1 = cell["ct_over_nominal"]
+        off = ""
+        if "alpha_offset_deg" in cell:
+            off = f" (offset {cell['alpha_offset_deg'][0]:.4g}..{cell['alpha_offset_deg'][1]:.4g} deg)"
         lines.append(f"  cell {tuple(cell['cell'])}: mu {cell['mu'][0]:.4g}..{cell['mu'][1]:.4g}, alpha_TPP "
-                     f"{a0:.4g}..{a1:.4g} deg, C_T {k0:.4g}..{k1:.4g} x nominal: BVISPL {db(cell['bvispl_db'])}, "
+                     f"{a0:.4g}..{a1:.4g} deg{off}, C_T {k0:.4g}..{k1:.4g} x nominal: BVISPL {db(cell['bvispl_db'])}, "
                      f"OASPL {db(cell['oaspl_db'])} ({cell['count']} check points)")
     if len(above) > N_CELLS:
         lines.append(f"  ... and {len(above) - N_CELLS} more (tablegen info --json lists all)")
