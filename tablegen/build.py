@@ -384,7 +384,7 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     cap = None
     if ridge:
         cap_deg = _typed(f"{where}: axes.ridge_cap_deg", axes.get("ridge_cap_deg", DEFAULT_RIDGE_CAP_DEG), 0.0)
-        if not (math.isfinite(cap_deg) and 0.0 < cap_deg <= amax):
+        if not (math.isfinite(cap_deg) and 0.0 < cap_deg <= amax + 1e-9):
             raise InputRangeError(f"{where}: axes.ridge_cap_deg: {cap_deg:g}; expected a cap of the zero-inflow "
                                   f"angle in (0, {amax:g}] deg")  # fmt: skip
         cap = math.radians(cap_deg)
@@ -405,8 +405,6 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     if n > MAX_POINTS:
         raise InputRangeError(f"{where}: axes: {mu.size} x {alpha.size} x {ct.size} = {n} points; expected at "
                               f"most {MAX_POINTS}")  # fmt: skip
-    if ridge:
-        _ridge_nodes_inside(where, mu, alpha, ct, cap, ct0)
     settings = _point_settings(where, data.get("point", {}))
     table_tab = data.get("table", {})
     if not isinstance(table_tab, dict):
@@ -421,24 +419,6 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
                                   f"most {MAX_CHECK_POINTS} check points")  # fmt: skip
     return Grid(name, str(p), text, mu, alpha, ct, float(alt), float(dt), rho, c, ct0, settings, description,
                 bool(source_harmonics), check, cap)  # fmt: skip
-
-
-def _ridge_nodes_inside(where: str, mu, offset, ct, cap: float, ct0: float) -> None:
-    """Every node of a ridge-aligned grid within the model's alpha_TPP range, else one line naming the first
-    node outside it (in (mu, offset, C_T) order): a grid that would give failed points is refused before any
-    work, as an axis value outside the model's range is."""
-    nodes = ridge_nodes(mu, offset, ct, cap)
-    bad = np.argwhere(np.abs(nodes) > ALPHA_MAX + 1e-12)
-    if bad.size:
-        i, j, k = (int(v) for v in bad[0])
-        s = math.degrees(float(ridge_angle(mu[i], ct[k], cap)))
-        amax = math.degrees(ALPHA_MAX)
-        raise InputRangeError(
-            f"{where}: axes.alpha_offset_deg: {math.degrees(offset[j]):g} at mu {mu[i]:g}, C_T {ct[k] / ct0:.4g} x "
-            f"nominal puts the node at alpha_TPP {math.degrees(nodes[i, j, k]):.4g} deg (zero-inflow angle "
-            f"{s:.4g} deg + {math.degrees(offset[j]):g}); expected every node's alpha_TPP within [-{amax:g}, "
-            f"{amax:g}] deg (the model's range): narrow the offsets or lower axes.ridge_cap_deg "
-            f"({len(bad)} of {nodes.size} nodes outside)")
 
 
 def _check_spec(where: str, tab) -> CheckSpec:
@@ -629,7 +609,7 @@ def check_units(grid: Grid, aircraft: Aircraft) -> list[CheckUnit]:
         states += [(float(x), float(y), float(z)) for x, y, z in zip(*draws, strict=True)]
     if grid.ridge and states:
         m, d, c = (np.array(v, dtype=np.float64) for v in zip(*states, strict=True))
-        a = ridge_angle(m, c, grid.ridge_cap) + d
+        a = np.clip(ridge_angle(m, c, grid.ridge_cap) + d, -ALPHA_MAX, ALPHA_MAX)  # as the nodes are
         states = [(float(x), float(y), float(z)) for x, y, z in zip(m, a, c, strict=True)]
     out = []
     for c, (mu, al, ct) in enumerate(states):

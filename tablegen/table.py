@@ -177,6 +177,10 @@ RIDGE_CAP_ATTR = "ridge_cap_rad"
 DEFAULT_RIDGE_CAP_DEG = 15.0
 #: A state's offset within this of a node's [rad] is read as the node's (the round-off of s + delta - s).
 _SNAP_RAD = 1e-12
+#: The model's alpha_TPP range [rad] (tablegen.rotor.tpp.ALPHA_MAX, +-30 deg; a test keeps the two equal): a
+#: ridge-aligned node whose s + delta lies beyond it is computed at its edge (clipped), and a state beyond it is
+#: read at the edge and flagged outside, as a plain table clamps alpha_TPP to its axis.
+NODE_ALPHA_LIMIT = math.radians(30.0)
 
 
 def ridge_angle(mu, ct, cap):
@@ -190,10 +194,18 @@ def ridge_angle(mu, ct, cap):
 
 
 def ridge_nodes(mu, offset, ct, cap) -> np.ndarray:
-    """alpha_TPP [rad] of every node (mu_i, delta_j, C_T_k) of a ridge-aligned grid: s(mu_i, C_T_k) + delta_j,
-    shape (n_mu, n_offset, n_ct). The build and the reader both use this one function."""
+    """alpha_TPP [rad] of every node (mu_i, delta_j, C_T_k) of a ridge-aligned grid: s(mu_i, C_T_k) + delta_j
+    clipped to the model's range +-:data:`NODE_ALPHA_LIMIT`, shape (n_mu, n_offset, n_ct). The build and the
+    reader both use this one function.
+
+    The clip lets a cap near the model's 30 deg follow the ridge at low speed (where it lies at 15-45 deg) while
+    one offset axis still reaches alpha_TPP -15 deg there and +15 deg at mu 0.40: the offsets span about
+    -45..+15 deg, and the nodes beyond +-30 deg are computed at +-30 deg. A cell with a clipped corner is read
+    as any other (trilinear in the offset): its values are those of the edge, which only states within a few
+    degrees of +-30 deg use (docs/table-format.md, "Ridge-aligned grids")."""
     mu, offset, ct = (np.asarray(v, dtype=np.float64).ravel() for v in (mu, offset, ct))
-    return ridge_angle(mu[:, None, None], ct[None, None, :], float(cap)) + offset[None, :, None]
+    a = ridge_angle(mu[:, None, None], ct[None, None, :], float(cap)) + offset[None, :, None]
+    return np.clip(a, -NODE_ALPHA_LIMIT, NODE_ALPHA_LIMIT)
 
 
 def _ridge_angle_1(mu: float, ct: float, cap: float) -> float:
@@ -1007,7 +1019,10 @@ class Table:
                     raise InputRangeError(f"{name}: {x!r}; expected a finite number")
             amu, act = self._axes3[0], self._axes3[2]
             s_ridge = _ridge_angle_1(min(max(req[0], amu[0]), amu[-1]), min(max(req[2], act[0]), act[-1]), cap)
-            vals = (req[0], _snap_1(req[1] - s_ridge, self._axes3[1]), req[2])
+            a = req[1]
+            a_side = 1 if a > NODE_ALPHA_LIMIT else -1 if a < -NODE_ALPHA_LIMIT else 0
+            a = min(max(a, -NODE_ALPHA_LIMIT), NODE_ALPHA_LIMIT)  # beyond the model's range: read at its edge
+            vals = (req[0], _snap_1(a - s_ridge, self._axes3[1]), req[2])
         idx, ts, clamped, side = [], [], [], []
         for name, x, ax in zip(AXES[:3], vals, self._axes3, strict=True):
             if not math.isfinite(x):
@@ -1048,6 +1063,7 @@ class Table:
         cell = idx[0] * cs0 + idx[1] * cs1 + idx[2]
         if cap is not None:
             clamped[1] = s_ridge + clamped[1]
+            side[1] = side[1] or a_side
         w = _Where(tuple(corners), tuple(clamped), req, tuple(side), tuple(failed), cell)
         self._where_memo = (req, w)
         return w
@@ -1069,20 +1085,24 @@ class Table:
                 "max_error_db": {"total": None if tot is None else 0.5 * tot,
                                  "per_source": None if per is None else 0.5 * per}}  # fmt: skip
 
-    def _second(self, mu, alpha_tpp, ct) -> np.ndarray:
-        """The second coordinate of states (float64 arrays): alpha_TPP itself in a plain table; in a ridge-aligned
-        one the offset alpha_TPP - s(mu, C_T) at the clamped mu and C_T, within 1e-12 rad of a node snapped to
-        it (what :meth:`_where` does state by state)."""
+    def _second(self, mu, alpha_tpp, ct) -> tuple[np.ndarray, np.ndarray | bool]:
+        """The second coordinate of states (float64 arrays) and whether alpha_TPP is beyond the model's range:
+        alpha_TPP itself in a plain table (and False); in a ridge-aligned one the offset alpha_TPP - s(mu, C_T)
+        at the clamped mu and C_T, alpha_TPP clamped to +-NODE_ALPHA_LIMIT first, within 1e-12 rad of a node
+        snapped to it (what :meth:`_where` does state by state)."""
         if self.ridge_cap is None:
-            return alpha_tpp
+            return alpha_tpp, False
         amu, act, ax = self._axes3[0], self._axes3[2], self._axis2
-        d = alpha_tpp - ridge_angle(np.clip(mu, amu[0], amu[-1]), np.clip(ct, act[0], act[-1]), self.ridge_cap)
+        with np.errstate(invalid="ignore"):
+            beyond = np.abs(alpha_tpp) > NODE_ALPHA_LIMIT
+        a = np.clip(alpha_tpp, -NODE_ALPHA_LIMIT, NODE_ALPHA_LIMIT)
+        d = a - ridge_angle(np.clip(mu, amu[0], amu[-1]), np.clip(ct, act[0], act[-1]), self.ridge_cap)
         n = ax.size
         i = np.searchsorted(ax, d, side="right")
         for j in (np.clip(i - 1, 0, n - 1), np.clip(i, 0, n - 1)):
             with np.errstate(invalid="ignore"):
                 d = np.where(np.abs(d - ax[j]) <= _SNAP_RAD, ax[j], d)
-        return d
+        return d, beyond
 
     # ------------------------------------------------------------------------------------ the table's error
     def cell(self, mu, alpha_tpp, ct) -> tuple:
@@ -1098,7 +1118,7 @@ class Table:
         to the grid as a look-up is): ``{metric: array [dB]}`` for :data:`CHECK_METRICS` (NaN where nothing
         was measured: ``Lookup.interp_error_db`` state by state, e.g. for a replay's series)."""
         x = list(np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (mu, alpha_tpp, ct))))
-        x[1] = self._second(*x)
+        x[1] = self._second(*x)[0]
         shape = x[0].shape
         if not self.check_cells:
             return {m: np.full(shape, np.nan) for m in CHECK_METRICS}
@@ -1291,8 +1311,8 @@ class Table:
         index = directions.index.reshape(n, k, 4)
         weight = directions.weight.reshape(n, k, 4)
         finite = np.isfinite(x[0]) & np.isfinite(x[1]) & np.isfinite(x[2])
-        x[1] = self._second(*x)
-        outside = np.zeros(n, dtype=bool)
+        x[1], beyond = self._second(*x)
+        outside = np.zeros(n, dtype=bool) | beyond
         cell, frac = [], []
         for v, ax in zip(x, self._axes3, strict=True):
             a = np.asarray(ax, dtype=np.float64)

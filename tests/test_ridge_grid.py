@@ -255,11 +255,45 @@ BAD_RIDGE = {
     "offsets descending": ("alpha_offset_deg = [1.0, -1.0]\n", "axes.alpha_offset_deg: 1 followed by -1; expected "
                            "strictly increasing"),
     "no second axis": ("", "axes.alpha_tpp_deg missing; expected a list (or alpha_offset_deg"),
-    "node beyond 30 deg": ("alpha_offset_deg = [-2.0, 21.0]\n", "axes.alpha_offset_deg: 21 at mu 0.1, C_T 1 x "
-                           "nominal puts the node at alpha_TPP 30.42 deg (zero-inflow angle 9.421 deg + 21)"),
-    "node at mu 0 beyond": ("alpha_offset_deg = [-20.0, 15.5]\n", "axes.alpha_offset_deg: 15.5 at mu 0, C_T 1 x "
-                            "nominal puts the node at alpha_TPP 30.5 deg"),
 }  # fmt: skip
+
+
+def test_nodes_beyond_the_models_range_are_computed_at_its_edge_and_states_beyond_it_flagged(tmp_path, bell):
+    """A cap of 30 deg with offsets down to -45 deg: the nodes s + delta beyond +-30 deg are computed at
+    +-30 deg (clipped, the model's range, tablegen.rotor.tpp.ALPHA_MAX); a state beyond +-30 deg is read at the
+    edge and flagged outside, per call and vectorised."""
+    from tablegen.rotor.tpp import ALPHA_MAX, tpp_condition
+    from tablegen.table import NODE_ALPHA_LIMIT, open_table
+
+    assert NODE_ALPHA_LIMIT == pytest.approx(float(ALPHA_MAX), abs=1e-15)
+    g = grid_file(tmp_path, """name = "clip"
+[axes]
+mu = [0.06, 0.3]
+alpha_offset_deg = [-45.0, 0.0, 10.0]
+ridge_cap_deg = 30
+ct_over_nominal = [0.8, 1.3]
+""" + TINY_POINT)
+    cp, summary = run_build("--grid", g, "--out", tmp_path / "clip.h5", "--workers", "1")
+    assert cp.returncode == 0, cp.stderr
+    assert summary["points_ok"] == 12
+    with open_table(tmp_path / "clip.h5") as t:
+        nodes = np.degrees(t.node_alpha_tpp)
+        want = np.clip([[[s_ridge(mu, float(c), 30.0) * 180 / math.pi + d for c in t.ct] for d in (-45, 0, 10)]
+                        for mu in (0.06, 0.3)], -30.0, 30.0)  # fmt: skip
+        np.testing.assert_allclose(nodes, want, atol=1e-9)
+        assert nodes.min() == pytest.approx(-30.0) and nodes.max() == pytest.approx(30.0)  # both edges used
+        i, j, k = (int(v) for v in np.argwhere(np.isclose(nodes, -30.0))[0])
+        cond = tpp_condition(bell, float(t.mu[i]), math.radians(-30.0), float(t.ct[k]), 1.225)
+        assert t.state_arrays["lambda_tpp"][i, j, k] == pytest.approx(float(cond.lambda_tpp), rel=1e-9)
+        ct = float(t.ct[0])
+        edge = t.level(0.3, -NODE_ALPHA_LIMIT, ct, 0.0, 0.0)
+        beyond = t.level(0.3, math.radians(-34.0), ct, 0.0, 0.0)
+        inside = t.level(0.3, math.radians(-29.0), ct, 0.0, 0.0)
+        assert beyond.side == (0, -1, 0) and beyond.values == edge.values and edge.side == (0, 0, 0)
+        assert inside.side == (0, 0, 0) and beyond.alpha_tpp == pytest.approx(-NODE_ALPHA_LIMIT)
+        _, out, _ = t.harmonics_series(np.array([0.3, 0.3, 0.3]), np.radians([-34.0, -29.0, 31.0]),
+                                       np.full(3, ct), t.directions(np.zeros((3, 1)), np.zeros((3, 1))))  # fmt: skip
+        assert out.tolist() == [True, False, True]
 
 
 @pytest.mark.parametrize("case", sorted(BAD_RIDGE))
