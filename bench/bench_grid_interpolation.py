@@ -252,7 +252,44 @@ SHEAR_VARIANTS = {
                   0.375, 0.40),
                  (-30.0, -25.0, -20.0, -15.0, -11.0, -8.5, *np.round(np.arange(-8.0, 1.51, 0.5), 2).tolist(),
                   2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5, 14.6)),
+    # for a cap above 15 deg (--shear-cap): offsets down to -45 deg, the nodes beyond the model's +-30 deg
+    # computed at +-30 deg (clipped)
+    "wide": (SHEAR_MU, (-45.0, -40.0, -35.0, *SHEAR_OFFSET_DEG)),
+    "wide-fine-low": ((0.0, 0.025, *np.round(np.arange(0.05, 0.1001, 0.0025), 4).tolist(),
+                       *np.round(np.arange(0.105, 0.2501, 0.005), 4).tolist(), 0.26, 0.27, 0.28, 0.29, 0.30, 0.325,
+                       0.35, 0.375, 0.40), (-45.0, -40.0, -35.0, *SHEAR_OFFSET_DEG)),
+    # diagnostics of the low band (mu 0.05-0.10): mu in 0.00125 steps, offsets 0.5 deg over -12..+1.5 deg there
+    "wide-finest-low": ((0.0, 0.025, *np.round(np.arange(0.05, 0.1001, 0.00125), 5).tolist(),
+                         *np.round(np.arange(0.105, 0.2501, 0.005), 4).tolist(), 0.26, 0.27, 0.28, 0.29, 0.30, 0.325,
+                         0.35, 0.375, 0.40),
+                        (-45.0, -40.0, -35.0, -30.0, -25.0, -20.0, -15.0, -13.0,
+                         *np.round(np.arange(-12.0, 1.51, 0.5), 2).tolist(), 2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5,
+                         14.6)),
 }  # fmt: skip
+#: Nodes of the sheared grid are computed within the model's alpha_TPP range (+-30 deg): beyond it, at its edge.
+SHEAR_NODE_LIMIT_DEG = 30.0
+
+
+#: --shear-coordinate: "offset" (alpha_TPP - s) or "tan" (tan alpha_TPP - tan s = lambda_TPP/mu + ..., the wake's
+#: descent per distance flown; the offsets are then read as tan(offset))
+SHEAR_COORDINATE = "offset"
+
+
+def _offset_of(alpha_deg: float, s_deg: float) -> float:
+    if SHEAR_COORDINATE == "tan":
+        u = math.tan(math.radians(alpha_deg)) - math.tan(math.radians(s_deg))
+        return math.degrees(math.atan(u))
+    return alpha_deg - s_deg
+
+
+def _alpha_of(s_deg: float, d_deg: float) -> float:
+    if SHEAR_COORDINATE == "tan":
+        return math.degrees(math.atan(math.tan(math.radians(s_deg)) + math.tan(math.radians(d_deg))))
+    return s_deg + d_deg
+
+
+def _node_deg(a: float) -> float:
+    return min(max(a, -SHEAR_NODE_LIMIT_DEG), SHEAR_NODE_LIMIT_DEG)
 
 
 def shear_deg(mu: float, ct_over_nominal: float, ct0: float) -> float:
@@ -331,17 +368,43 @@ def _random_direct(task):
     return key, [lv], time.process_time() - c0
 
 
+def _random_ridge(grid, n, seed, n_dirs, workers, step_deg, mu_range) -> dict:
+    """:func:`random_check` of a ridge-aligned grid file: its axes, cap and node clipping (the reader's and the
+    build's :func:`tablegen.table.ridge_nodes`) stand in for the prototype's; the result's top-level figures
+    are the reader's (the same computation as ``--prototype shear``, checked equal on the prototype's grid)."""
+    global SHEAR_CAP_DEG, SHEAR_CT_OVER_NOMINAL, SHEAR_NODE_LIMIT_DEG
+    from tablegen.table import NODE_ALPHA_LIMIT
+
+    SHEAR_CAP_DEG = math.degrees(grid.ridge_cap)
+    SHEAR_CT_OVER_NOMINAL = tuple(float(c) / grid.nominal_ct for c in grid.ct)
+    SHEAR_NODE_LIMIT_DEG = math.degrees(NODE_ALPHA_LIMIT)
+    name = f"grid:{grid.name}"
+    SHEAR_VARIANTS[name] = (tuple(float(m) for m in grid.mu), tuple(math.degrees(float(d)) for d in grid.alpha_tpp))
+    res = random_check(grid, n, seed, n_dirs, workers, ("shear",), step_deg, mu_range, name, ridge_file=True)
+    proto = res.pop("prototypes")["shear"]
+    for k in [k for k in res if k.startswith(("bvispl_", "oaspl_", "n_loud_"))]:
+        del res[k]
+    proto.pop("grid", None)
+    res.update(proto)
+    res["ridge"] = {"cap_deg": SHEAR_CAP_DEG, "node_limit_deg": SHEAR_NODE_LIMIT_DEG}
+    lim = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
+    res["within_limits"] = all(res[k] is None or res[k] <= v for k, v in lim.items()) if res["n_loud"] else None
+    return res
+
+
 def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes: tuple, step_deg: float,
-                 mu_range: tuple = RANDOM_MU, shear_variant: str = "base") -> dict:
+                 mu_range: tuple = RANDOM_MU, shear_variant: str = "base", ridge_file: bool = False) -> dict:
     """The issue's check at random states and directions (module docstring); returns the JSON summary."""
     from dataclasses import replace
 
     settings = replace(grid.settings, sphere_step_deg=step_deg)
     rng = np.random.default_rng(seed)
     ct0 = grid.nominal_ct
+    if grid.ridge and not ridge_file:  # a ridge-aligned grid file: the reader's rule is the sheared one
+        return _random_ridge(grid, n, seed, n_dirs, workers, step_deg, mu_range)
     mu_ax, al_ax, ct_ax = (np.asarray(a, float) for a in (grid.mu, grid.alpha_tpp, grid.ct))
     ct_mid = float(ct_ax[(ct_ax.size - 1) // 2])
-    kinds = ("linear", *prototypes)
+    kinds = prototypes if ridge_file else ("linear", *prototypes)
     shear_mu, shear_offset = SHEAR_VARIANTS[shear_variant]
     sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (shear_mu, shear_offset, SHEAR_CT_OVER_NOMINAL))
     sh_ct_mid = float(sh_ct[(sh_ct.size - 1) // 2])
@@ -361,13 +424,14 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
         sh = None
         if "shear" in kinds:
             ctr = ct / ct0
-            delta = math.degrees(al) - shear_deg(mu, ctr, ct0)
+            delta = _offset_of(math.degrees(al), shear_deg(mu, ctr, ct0))
             sh = (_axis_weights(sh_mu, mu), _axis_weights(sh_d, delta), _axis_weights(sh_ct, ctr))
             for i, _ in sh[0]:
                 for j, _ in sh[1]:
                     m_i = float(sh_mu[i])
-                    alphas = [math.radians(shear_deg(m_i, float(sh_ct[k]), ct0) + sh_d[j]) for k, _ in sh[2]]
-                    a_mid = math.radians(shear_deg(m_i, sh_ct_mid, ct0) + sh_d[j])
+                    alphas = [math.radians(_node_deg(_alpha_of(shear_deg(m_i, float(sh_ct[k]), ct0), sh_d[j])))
+                              for k, _ in sh[2]]
+                    a_mid = math.radians(_node_deg(_alpha_of(shear_deg(m_i, sh_ct_mid, ct0), sh_d[j])))
                     tasks.append(("scol", (("sh", s, i, j), m_i, alphas, [float(sh_ct[k]) * ct0 for k, _ in sh[2]],
                                            a_mid, sh_ct_mid * ct0, naz, nel, settings, grid.density,
                                            grid.speed_of_sound)))  # fmt: skip
@@ -467,7 +531,7 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
     res["n_loud"] = loud_any
     lim = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
     # None where no direction was loud (nothing to judge: hover and low speed, where the rotor alone is quieter)
-    res["within_limits"] = all(res[k] is None or res[k] <= v for k, v in lim.items()) if loud_any else None
+    res["within_limits"] = all(res.get(k) is None or res[k] <= v for k, v in lim.items()) if loud_any else None
     return res
 
 
@@ -475,6 +539,7 @@ LEVEL_FLOOR = 0.0  # tablegen.table.LEVEL_FLOOR_DB (checked at start)
 
 
 def main() -> None:
+    global SHEAR_CAP_DEG, SHEAR_CT_OVER_NOMINAL, SHEAR_COORDINATE
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default="default", help="grid file or shipped grid name (default: default)")
     ap.add_argument(
@@ -495,7 +560,18 @@ def main() -> None:
     ap.add_argument("--prototype", default="",
                     help="with --random: also cubic interpolants along mu (cr, pchip) and/or the ridge-aligned grid "
                          "(shear): comma-separated")  # fmt: skip
+    ap.add_argument("--shear-cap", type=float, default=None, metavar="DEG",
+                    help="cap of s in the ridge-aligned prototype (default 15 deg)")
+    ap.add_argument("--shear-ct", default=None, metavar="LIST",
+                    help="C_T / nominal nodes of the ridge-aligned prototype (default 0.6,1.0,1.6)")
+    ap.add_argument("--shear-coordinate", default="offset", choices=("offset", "tan"),
+                    help="second coordinate of the ridge-aligned prototype (default offset)")
     args = ap.parse_args()
+    SHEAR_COORDINATE = args.shear_coordinate
+    if args.shear_cap is not None:
+        SHEAR_CAP_DEG = float(args.shear_cap)
+    if args.shear_ct is not None:
+        SHEAR_CT_OVER_NOMINAL = tuple(float(x) for x in args.shear_ct.split(","))
     if args.random is not None:
         _random_main(args)
         return

@@ -177,6 +177,9 @@ RIDGE_CAP_ATTR = "ridge_cap_rad"
 DEFAULT_RIDGE_CAP_DEG = 15.0
 #: A state's offset within this of a node's [rad] is read as the node's (the round-off of s + delta - s).
 _SNAP_RAD = 1e-12
+#: How long the default table takes to build here (docs/table-format.md, "Building a table"), said where a
+#: table is missing.
+DEFAULT_BUILD_TIME = "about 45 minutes on 2 cores"
 #: The model's alpha_TPP range [rad] (tablegen.rotor.tpp.ALPHA_MAX, +-30 deg; a test keeps the two equal): a
 #: ridge-aligned node whose s + delta lies beyond it is computed at its edge (clipped), and a state beyond it is
 #: read at the edge and flagged outside, as a plain table clamps alpha_TPP to its axis.
@@ -530,7 +533,9 @@ class Table:
         self.path = Path(path)
         name = str(path)
         if not self.path.exists() and not os.path.lexists(self.path):  # (a symlink loop: input_problem says so)
-            raise TableError(f"table {name!r}: no such file; expected a Q-SAM table (.h5) written by tablegen build")
+            raise TableError(f"table {name!r}: no such file; expected a Q-SAM table (.h5) written by tablegen build: "
+                             f"build it with `tablegen build --grid default --out {name}` ({DEFAULT_BUILD_TIME}; "
+                             "`--grid quick`: a few minutes)")
         why = input_problem(self.path)  # by stat: a FIFO is never opened (h5py would wait for a writer forever)
         if why is not None:
             raise TableError(f"table {name!r}: {why}; expected a Q-SAM table file (.h5)")

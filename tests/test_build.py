@@ -426,23 +426,36 @@ def test_an_existing_output_is_not_overwritten_without_force(tiny, tmp_path, cap
 
 
 def test_shipped_grids_cover_the_documented_ranges(bell):
-    """configs/grids: quick (3 x 5 x 4) and default (mu 0-0.40, alpha_TPP -15..+15 deg, C_T 0.6-1.6 x nominal,
-    at most 0.5 deg apart in alpha_TPP over the BVI peak 0..+5 deg), both at the default point settings."""
+    """configs/grids: quick (3 x 5 x 4) and default (ridge-aligned: mu 0-0.40, C_T 0.6-1.6 x nominal, every
+    alpha_TPP of -15..+15 deg inside the offsets at every mu and C_T (from -14 deg where s is capped), nodes
+    at most 0.5 deg apart over the ridge -4.5..+1.5 deg, mu at most 0.005 apart over 0.05-0.25), both at the
+    default point settings, the default within the issue's budget (1 GB at about 106 kB a point: < 9400
+    points)."""
     from tablegen.build import load_grid
     from tablegen.point import PointSettings
+    from tablegen.table import ridge_angle
 
     q = load_grid("quick", bell)
-    assert q.shape == (3, 5, 4) and q.settings == PointSettings()
+    assert q.shape == (3, 5, 4) and q.settings == PointSettings() and not q.ridge
     d = load_grid("default", bell)
-    assert d.settings == PointSettings()
+    assert d.settings == PointSettings() and d.ridge and d.n_points < 9400
     assert d.mu[0] == 0.0 and d.mu[-1] == pytest.approx(0.40)
-    a = np.degrees(d.alpha_tpp)
-    assert a[0] == pytest.approx(-15) and a[-1] == pytest.approx(15)
-    peak = a[(a >= 0) & (a <= 5)]
-    assert peak[0] == pytest.approx(0) and peak[-1] == pytest.approx(5) and np.all(np.diff(peak) <= 0.5 + 1e-9)
-    assert np.diff(a).max() > 0.5  # non-uniform: coarser away from the peak
+    band = d.mu[(d.mu >= 0.05 - 1e-9) & (d.mu <= 0.25 + 1e-9)]
+    assert band[0] == pytest.approx(0.05) and band[-1] == pytest.approx(0.25) and np.diff(band).max() <= 0.005 + 1e-9
+    off = np.degrees(d.alpha_tpp)
+    ridge = off[(off >= -4.5 - 1e-9) & (off <= 1.5 + 1e-9)]
+    assert ridge[0] == pytest.approx(-4.5) and ridge[-1] == pytest.approx(1.5)
+    assert np.all(np.diff(ridge) <= 0.5 + 1e-9) and np.diff(off).max() > 0.5  # coarser away from the ridge
     k = d.ct_over_nominal
     assert k[0] == pytest.approx(0.6) and k[-1] == pytest.approx(1.6)
+    # alpha_TPP -15..+15 deg covered at every node mu and C_T (s + first offset <= -15, s + last offset >= +15)
+    # except where s is at its 30 deg cap (hover, and mu < 0.06 at the highest C_T): from -14 deg there
+    s = np.degrees(ridge_angle(d.mu[:, None], d.ct[None, :], d.ridge_cap))
+    assert np.all(s + off[-1] >= 14.95) and np.all(s + off[0] <= -14.0 + 1e-9)  # 14.96 deg at mu 0.40, 0.6 x
+    assert np.all((s + off[0] <= -15.0 + 1e-9) | (s >= 29.0))
+    nodes = np.degrees(d.node_alpha_tpp())
+    assert nodes.min() >= -30.0 - 1e-9 and nodes.max() <= 30.0 + 1e-9
+
 
 
 def test_without_dask_the_scheduler_option_is_one_line_naming_the_extra(tiny, tmp_path, monkeypatch, capsys):

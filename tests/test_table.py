@@ -673,3 +673,14 @@ def test_info_lists_the_cells_above_the_limits(checked_file, table_file, capsys)
     assert "cell (0, 1, 1):" not in text
     assert main(["info", str(table_file)]) == 0
     assert "check: none" in capsys.readouterr().out
+
+
+def test_a_missing_table_says_in_one_line_how_to_build_it(tmp_path):
+    """Issue 16, deliverable 4: `qsam run` (and every reader) without its table names the command that builds it."""
+    from tablegen.table import TableError, open_table
+
+    path = tmp_path / "tables" / "bell.h5"
+    with pytest.raises(TableError) as e:
+        open_table(path)
+    msg = str(e.value)
+    assert "\n" not in msg and f"tablegen build --grid default --out {path}" in msg and "minutes" in msg
