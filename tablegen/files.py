@@ -30,7 +30,14 @@ option, the file and the reason.
 
 Standard output: :func:`guarded_stdout` (around the command in both programs' ``main``) probes it with a
 zero-byte write before the work, and turns a write failure (EPIPE, ENOSPC, ...) into :class:`OutputError`:
-one line on stderr and exit code 2, instead of a traceback or a silent exit 0.
+one line on stderr and exit code 2, instead of a traceback or a silent exit 0. A standard output that is
+closed (``>&-``: Python has no ``sys.stdout`` then) is refused the same way before the work, where it is
+probed (not for the daemon, which prints nothing there).
+
+Names: an output named with a trailing ``/`` (or ``/.``) names a directory and is refused (pathlib would drop
+it and write the file before it); the temporary name is kept within 255 bytes (``NAME_MAX``), so any valid
+file name can be written; and it carries the suffix of the name given, so a ``--plot x.png`` that is a
+symlink to a file of another suffix is still written as a PNG (matplotlib chooses the format by the suffix).
 """
 
 from __future__ import annotations
@@ -68,14 +75,28 @@ def same_file(a, b) -> bool:
     return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
 
 
-def _temp_name(target: Path) -> Path:
-    return target.with_name(f".{target.stem}.{secrets.token_hex(4)}.tmp{target.suffix}")
+#: The longest file name most file systems take [bytes] (NAME_MAX); a temporary name is kept within it.
+NAME_MAX = 255
 
 
-def _create_temp(target: Path) -> Path:
+def _temp_name(target: Path, suffix: str | None = None) -> Path:
+    """``.STEM.XXXXXXXX.tmpSUFFIX`` beside ``target``; ``suffix`` (default the target's) is the one of the name
+    the user gave, so that a writer choosing its format by the suffix (matplotlib) writes what was asked for
+    even through a symlink whose target has another suffix. The stem is shortened so that the name stays
+    within :data:`NAME_MAX` bytes: a valid output name of 250 bytes has a temporary name too."""
+    suffix = target.suffix if suffix is None else suffix
+    if len(os.fsencode(suffix)) > 32:  # a long 'suffix' of a name with dots (a.bbbb...) is not a format
+        suffix = ""
+    tail = f".{secrets.token_hex(4)}.tmp{suffix}"
+    room = NAME_MAX - 1 - len(os.fsencode(tail))
+    stem = os.fsencode(target.stem)[:room].decode(errors="ignore")  # whole characters only
+    return target.with_name(f".{stem}{tail}")
+
+
+def _create_temp(target: Path, suffix: str | None = None) -> Path:
     """A new empty file beside ``target`` (permissions 0666 minus the umask, as a plain ``open`` gives)."""
     while True:
-        tmp = _temp_name(target)
+        tmp = _temp_name(target, suffix)
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
@@ -94,6 +115,11 @@ class Output:
     target: Path
     special: bool = False
 
+    @property
+    def suffix(self) -> str:
+        """The suffix of the name given (a symlink ``x.png`` to ``y.toml`` is written as a PNG)."""
+        return Path(self.path).suffix
+
     def error(self, exc: OSError) -> OutputError:
         return OutputError(f"{self.name}: cannot write {self.path!r}: {_reason(exc)}")
 
@@ -107,7 +133,7 @@ class Output:
                 raise self.error(exc) from None
             return
         try:
-            tmp = _create_temp(self.target)
+            tmp = _create_temp(self.target, self.suffix)
         except OSError as exc:
             raise self.error(exc) from None
         done = False
@@ -246,6 +272,11 @@ def _output(name: str, path, *, inputs=(), example: str = "out.csv") -> Output |
     if p.is_dir():
         raise OutputError(f"{name}: {text!r} is a directory; expected a file name in it, e.g. "
                           f"{str(p / example)!r}")
+    seps = os.sep + (os.altsep or "")
+    end = text[-1:] if text[-1:] in seps else os.path.basename(text)
+    if end in (*seps, ".", ".."):  # pathlib drops a trailing '/' or '/.' and would write the file before it
+        raise OutputError(f"{name}: {text!r} names a directory (it ends in {end!r}); expected a file name such as "
+                          f"{text.rstrip(seps + '.') or 'out.csv'!r}")
     target = Path(os.path.realpath(p))
     parent = target.parent
     if not parent.exists():
@@ -497,7 +528,9 @@ def _fileno(stream):
 def guarded_stdout(probe: bool = True):
     """Run a command with a guarded ``sys.stdout`` (module docstring); ``probe`` a zero-byte write first."""
     real = sys.stdout
-    if real is None:  # started with stdout closed: print() writes nothing
+    if real is None:  # started with stdout closed: print() would write nothing and the command exit 0
+        if probe:
+            raise OutputError("stdout: cannot write the output: standard output is closed")
         yield
         return
     fd = _fileno(real)

@@ -103,7 +103,7 @@ def run(args) -> int:
     mics = load_microphones(args.microphones)
     out = Path(args.out)
     inputs = inputs_of(args, "--aircraft", "--maneuver", "--microphones")
-    pressure_out = check_output_dir("--out", out, ".csv", inputs)
+    pressure_out = check_output_dir("--out", args.out, ".csv", inputs)
     metrics_out = check_output_dir("--out (its levels file)", metrics_path(out), ".csv", inputs)
     plot = check_plot_target(args.plot, inputs=inputs)
     distinct(pressure_out, metrics_out, plot)

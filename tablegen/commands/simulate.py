@@ -65,7 +65,7 @@ def run(args) -> int:
     out = Path(args.out)
     tlog = out.suffix.lower() == ".tlog"
     inputs = inputs_of(args, "--aircraft", "--maneuver")
-    target = check_output_dir("--out", out, ".tlog" if tlog else ".csv", inputs)
+    target = check_output_dir("--out", args.out, ".tlog" if tlog else ".csv", inputs)
     plot = check_plot_target(args.plot, inputs=inputs)
     distinct(target, plot)
     if tlog:
