@@ -47,6 +47,7 @@ ARG EXTRAS
 COPY README.md ./
 COPY tablegen ./tablegen
 COPY service ./service
+COPY qsam_contract ./qsam_contract
 COPY configs ./configs
 RUN --mount=type=cache,target=/root/.cache/pip --mount=type=secret,id=pip_cert \
     if [ -s /run/secrets/pip_cert ]; then export PIP_CERT=/run/secrets/pip_cert; fi \

@@ -79,7 +79,7 @@ def bench_config(observers, zport, sphere_rate_hz, daemon) -> str:
 def zconf(connect=(), listen=()):
     """A peer session on the given loopback endpoints, no multicast scouting (the daemon's own settings)."""
     from service.config import ZenohSettings
-    from service.outputs.zenoh_link import session_config
+    from service.links.zenoh_link import session_config
 
     return session_config(ZenohSettings(listen=tuple(listen), connect=tuple(connect)))
 

@@ -203,7 +203,7 @@ def main(argv=None) -> int:
     subprocess.run([qsam, "replay", str(tlog), "--table", args.table, "--out", str(qcsv), "--config", str(cfg)],
                    check=True, stdout=subprocess.DEVNULL)
     print(f"qsam replay: {time.perf_counter() - t1:.1f} s wall")
-    from service.outputs.csv_sink import column_name
+    from service.links.csv_sink import column_name
 
     names = [column_name(m.name) for m in mics]
     q = read_replay(qcsv, names)

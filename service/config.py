@@ -359,7 +359,7 @@ def _mavlink(data) -> MavlinkSettings:
     )
 
 
-#: The keys the daemon publishes under ``[zenoh] prefix`` (service/outputs/zenoh_link.py).
+#: The keys the daemon publishes under ``[zenoh] prefix`` (service/links/zenoh_link.py).
 ZENOH_OUTPUTS = ("prediction", "advisory", "status", "sphere", "alive")
 #: The longest key expression accepted in ``[zenoh]`` [characters].
 MAX_KEY_CHARS = 1024

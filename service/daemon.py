@@ -7,10 +7,11 @@ Lifecycle:
    line and exit code 2, before anything is published;
 2. the work: zenoh JSON states from the drop-oldest input ring on the work loop's thread, MAVLink reads on the
    receive thread they woke (``_handle_direct``), one thread at a time under a work lock ->
-   :class:`service.live.LiveState` -> :meth:`service.pipeline.Pipeline.step` (``step_many`` for a burst) ->
-   the outputs; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work loop,
-   put off while a periodic state is due (:meth:`Daemon._periodic_deferred`). Network receive runs on one
-   thread per link; all I/O is at the edges (service/outputs/);
+   :class:`service.live.LiveState` -> :meth:`service.pipeline.Pipeline.step_many` (the burst's samples in one
+   call) -> the links; periodic work (heartbeat 1 Hz, NAMED_VALUE_FLOAT, status, sphere snapshots) on the work
+   loop, put off while a periodic state is due (:meth:`Daemon._periodic_deferred`). Network receive runs on one
+   thread per link; all I/O and every payload's format are at the edges (service/links/): the daemon hands
+   them the pipeline's :class:`service.predictions.Prediction`, it formats nothing itself;
 3. SIGTERM / SIGINT / SIGHUP: the loop ends within its 50 ms wait, the links close (every zenoh subscriber, publisher
    and the liveliness token undeclared), a last status ``stopping`` and the counters are logged; exit 0.
 
@@ -44,9 +45,10 @@ import time
 from collections import deque
 
 from service.health import Health, log, set_log_level
+from service.links.mavlink_link import named_values
+from service.links.ring import Ring
+from service.links.zenoh_link import prediction_payload
 from service.live import LiveState, SenderClock, sample_from_json
-from service.outputs.csv_sink import row
-from service.outputs.ring import Ring
 from tablegen.errors import TableError
 
 #: Input ring size (zenoh states between their receive thread and the work loop).
@@ -154,31 +156,11 @@ class Prewarm:
                     s = sample_from_json(json.loads(payload), aircraft=d.pipe.aircraft)
                 if s.stale:  # nothing to predict (counted only when a prediction was rehearsed)
                     return
-                json.dumps(prediction_json(d.pipe.rehearse(s.t, **s.inputs), s))
+                prediction_payload(d.pipe.rehearse(s.t, **s.keywords()))
                 with d.health.lock:
                     d.health.rehearsals[self.link] += 1
             except Exception as exc:  # a rehearsal never stops the daemon
                 log("prewarm_failed", "debug", link=self.link, error=repr(exc))
-
-
-def _num(x, nd=6):
-    return round(float(x), nd) if x is not None and math.isfinite(float(x)) else None
-
-
-def prediction_json(out: dict, sample) -> dict:
-    """The ``P/prediction`` object (docs/service.md §6): SI numbers except the *_deg angles; null = not finite."""
-    deg = 180.0 / math.pi
-    return {
-        "t": _num(out["t"], 4), "stale": False,
-        "mu": _num(out["mu"]), "alpha_tpp_deg": _num(out["alpha_tpp"] * deg, 4), "ct": _num(out["ct"], 7),
-        "theta0_deg": _num(out["theta0"] * deg, 4), "B1_deg": _num(out["B1"] * deg, 4),
-        "a1_deg": _num(out["a1"] * deg, 4), "airspeed_m_s": _num(sample.extra.get("airspeed"), 3),
-        "outside_model": out["outside_model"],
-        "outside_reason": out["outside_reason"] if out["outside_model"] else "",
-        "outside_envelope": out["outside_envelope"],
-        "observers": {name: {k: _num(v, 3) for k, v in lv.items()} for name, lv in out["levels"].items()},
-        "advisory": out.get("advisory", ""),
-    }
 
 
 class Daemon:
@@ -204,7 +186,7 @@ class Daemon:
         self.status = "waiting"
         self._part_failures = {}
         self.last_state: dict[str, float] = {}  # link -> the daemon's time of its latest fresh state [monotonic s]
-        self.latest = None  # (output dict, sample) of the latest prediction
+        self.latest = None  # the latest Prediction (service/predictions.py)
         self._zenoh_clock = SenderClock()  # the zenoh state sender's clock
         self._last_zenoh_t = -math.inf
         self.prometheus_port = None
@@ -222,7 +204,7 @@ class Daemon:
         sys.setswitchinterval(GIL_SWITCH_S)
 
         set_log_level(self.config.health.log_level)
-        from service.outputs.mavlink_link import check_url
+        from service.links.mavlink_link import check_url
 
         for url in (self.mavlink_url, self.gcs_url):  # a link that cannot work: refused before the table opens
             if url:
@@ -279,14 +261,14 @@ class Daemon:
         return self.gcs_url or f"{self.mavlink_url} (the input link)"
 
     def _open_links(self) -> None:
-        from service.outputs import mavlink_link
+        from service.links import mavlink_link
 
         cfg = self.config
         sysid = cfg.mavlink.system_id or 1
         if cfg.health.prometheus_port:  # first: a busy port is refused before any link opens
             self.prometheus_port = self.health.serve_prometheus(cfg.health.prometheus_port)
         if "csv" in cfg.sinks:  # and a CSV file that cannot be written
-            from service.outputs.csv_sink import CsvSink
+            from service.links.csv_sink import CsvSink
 
             self.csv = CsvSink(cfg.csv_path, self.pipe.names, cfg.output_rate_hz)
         if self.mavlink_url:
@@ -300,7 +282,7 @@ class Daemon:
         elif self.mav_conn is not None and "mavlink" in cfg.sinks:
             self.gcs = mavlink_link.GroundStation(self.mav_conn)
         if cfg.zenoh.enabled:
-            from service.outputs.zenoh_link import ZenohLink
+            from service.links.zenoh_link import ZenohLink
 
             self.zenoh = ZenohLink(cfg.zenoh, self.ring, self.health)
 
@@ -398,7 +380,7 @@ class Daemon:
         return now - self._deferred_since < MAX_DEFER_S
 
     def _handle_direct(self, items) -> None:
-        """A receive thread's reads, handled on that thread (service/outputs/mavlink_link.py), under the work
+        """A receive thread's reads, handled on that thread (service/links/mavlink_link.py), under the work
         lock that the work loop holds for everything it does."""
         with self._work_lock:
             self._handle_burst(items)
@@ -451,10 +433,12 @@ class Daemon:
         return [(sample, recv)]
 
     def _predict(self, fresh) -> None:
+        """The fresh samples of a burst predicted in one call (:meth:`service.pipeline.Pipeline.step_many`), then
+        published in order."""
         if not fresh:
             return
         try:
-            outs = self.pipe.step_many([(s.t, s.inputs) for s, *_ in fresh])
+            preds = self.pipe.step_many([(s.t, s.keywords()) for s, *_ in fresh])
         except Exception as exc:  # one sample the burst path cannot take: the others one at a time
             log("burst_failed", "warning", error=repr(exc), samples=len(fresh))
             for sample, recv, link, payload in fresh:
@@ -467,64 +451,45 @@ class Daemon:
                     self.health.reject("internal_error")
                     log("item_failed", "error", error=repr(exc1))
             return
-        for (sample, recv, link, payload), out in zip(fresh, outs, strict=True):
-            self._publish(out, sample, recv, link, payload)
+        for (sample, recv, link, payload), pred in zip(fresh, preds, strict=True):
+            self._publish(pred, recv, link, payload, sample)
 
     def _sample(self, sample, recv, link, payload=None) -> None:
-        """One sample: a stale one publishes ``stale``, a fresh one is predicted and published."""
+        """One sample: a stale one publishes ``stale`` (and its state is recorded), a fresh one is predicted and
+        published."""
         if sample.stale:
             with self.health.lock:
                 self.health.stale_samples += 1
             self._set_status("stale", "stale input: " + ", ".join(sample.stale_fields))
             if self.csv is not None and self.csv.due(sample.t):
-                self._record(self.pipe.state_only(sample.t, **sample.inputs), sample, stale=True)
+                self.csv.record(self.pipe.step(sample.t, **sample.keywords()))  # no levels, nothing advised
             return
-        self._publish(self.pipe.step(sample.t, **sample.inputs), sample, recv, link, payload)
+        self._publish(self.pipe.step(sample.t, **sample.keywords()), recv, link, payload, sample)
 
-    def _publish(self, out, sample, recv, link, payload=None) -> None:
-        """Publish one prediction; ``payload`` is the read that completed its state (for the pre-warm)."""
-        pred = prediction_json(out, sample)
+    def _publish(self, pred, recv, link, payload=None, sample=None) -> None:
+        """Publish one prediction on every link; ``payload`` and ``sample`` are the read that completed its state
+        and the state (for the pre-warm)."""
         if self.zenoh is not None:
-            self.zenoh.put("prediction", json.dumps(pred).encode())
+            self.zenoh.publish_prediction(pred)
         self.health.predicted(link, time.perf_counter() - recv)
         self.last_state[link] = time.monotonic()
-        self.latest = (out, pred)
+        self.latest = pred
         pw = self.prewarm.get(link)
         if pw is not None and payload is not None:
             pw.predicted(recv, payload, sample)
-        if self.csv is not None and self.csv.due(sample.t):
-            self._record(out, sample, stale=False)
-        for ev in out["events"]:
+        if self.csv is not None:
+            self.csv.record(pred)
+        for ev in pred.events:
             with self.health.lock:
                 self.health.advisories += 1
             log("advisory", kind=ev.kind, observer=ev.observer, t=ev.time, level_db=round(ev.level_db, 2),
                 message=ev.message)
-            text = ev.message if ev.kind == "raised" else f"cleared: {ev.message}"
             if self.gcs is not None:
-                self.gcs.statustext(text, ev.kind == "raised")
+                self.gcs.advisory(ev)
             if self.zenoh is not None:
-                self.zenoh.put("advisory", json.dumps({"t": _num(ev.time, 4), "kind": ev.kind, "observer": ev.observer,
-                                                       "level_db": _num(ev.level_db, 2), "message": ev.message,
-                                                       "active": pred["advisory"]}).encode())  # fmt: skip
+                self.zenoh.publish_advisory(ev, pred.advisory)
         if self.status != "ok":
             self._set_status("ok", "predicting")
-
-    def _record(self, o, sample, stale: bool) -> None:
-        """One row of the ``csv`` sink (service/outputs/csv_sink.py): a prediction, or a stale sample's state."""
-        nan = math.nan
-        ins, ex = sample.inputs, sample.extra
-        lv, geo = o.get("levels", {}), o.get("geometry", {})
-        obs = []
-        for name in self.pipe.names:
-            a = lv.get(name, {})
-            obs.append((a.get("oaspl_db", nan), a.get("lf_db", nan), a.get("bvispl_db", nan), a.get("oaspl_dba", nan),
-                        *geo.get(name, (nan, nan, nan, nan))))  # fmt: skip
-        self.csv.write(sample.t, row(
-            t=sample.t, airspeed=ex.get("airspeed"), flight_path=ex.get("flight_path"), pitch=ins.get("theta"),
-            q=ins.get("q"), mu=o.get("mu"), alpha_tpp=o.get("alpha_tpp"), ct=o.get("ct"), theta0=o.get("theta0"),
-            B1=o.get("B1"), a1=o.get("a1"), stale=stale, outside_model=o.get("outside_model", False),
-            outside_envelope=o.get("outside_envelope", False), outside_reason=o.get("outside_reason", ""),
-            observers=obs, advisory=o.get("advisory", " | ".join(self.pipe.active_advisories()))))  # fmt: skip
 
     def _set_status(self, status: str, why: str) -> None:
         if status == self.status:
@@ -543,26 +508,10 @@ class Daemon:
             ages = {k: round(now - t, 3) for k, t in self.last_state.items()}
             if self.csv is not None:  # the recording: a full disk stops it, never the daemon (csv_sink.py)
                 snap["csv"] = {"rows": self.csv.rows, "dropped": self.csv.dropped, "failed": self.csv.failed}
-            self.zenoh.put("status", json.dumps({"status": self.status, "health": snap, "state_age_s": ages,
-                                                 "vehicle": list(self.live.vehicle) if self.live.vehicle else None},
-                                                default=str).encode())  # fmt: skip
+            self.zenoh.publish_status(self.status, snap, ages, self.live.vehicle)
 
     def _send_named_values(self) -> None:
-        deg = 180.0 / math.pi
-        stale = self.status != "ok"
-        vals = {"QS_STALE": 1.0 if stale else 0.0}
-        if self.latest is not None and not stale:
-            out, pred = self.latest
-            lv = out["levels"]
-
-            def top(metric):
-                xs = [v[metric] for v in lv.values() if math.isfinite(v[metric])]
-                return max(xs) if xs else None
-
-            vals.update({"QS_MU": out["mu"], "QS_ATPP": out["alpha_tpp"] * deg, "QS_CT": out["ct"],
-                         "QS_BVI": top("bvispl_db"), "QS_OASPL": top("oaspl_db"), "QS_DBA": top("oaspl_dba"),
-                         "QS_ADV": 1.0 if pred["advisory"] else 0.0})  # fmt: skip
-        self.gcs.named_values(vals)
+        self.gcs.named_values(named_values(self.latest, stale=self.status != "ok"))
 
     @functools.cached_property
     def _sphere_axes(self):
@@ -572,19 +521,13 @@ class Daemon:
                 [round(float(e) * deg, 3) for e in self.table.elevation])
 
     def _publish_sphere(self) -> None:
-        if self.latest is None or self.status != "ok":
+        p = self.latest
+        if p is None or self.status != "ok":
             return
-        out, _ = self.latest
-        if out["outside_model"] or not all(math.isfinite(out[k]) for k in ("mu", "alpha_tpp", "ct")):
+        if p.outside_model or not all(math.isfinite(x) for x in (p.mu, p.alpha_tpp, p.ct)):
             return  # no table state to show
-        look = self.table.sphere(out["mu"], out["alpha_tpp"], out["ct"], metric="oaspl_db")
-        deg = 180.0 / math.pi
-        obj = {"t": _num(out["t"], 4), "metric": "oaspl_db", "r_ref_m": self.pipe.r_ref,
-               "mu": _num(out["mu"]), "alpha_tpp_deg": _num(out["alpha_tpp"] * deg, 4), "ct": _num(out["ct"], 7),
-               "outside_envelope": bool(look.outside_envelope),
-               "azimuth_deg": self._sphere_axes[0], "elevation_deg": self._sphere_axes[1],
-               "levels_db": [[_num(v, 2) for v in row] for row in look.values]}  # fmt: skip
-        self.zenoh.put("sphere", json.dumps(obj).encode())
+        look = self.table.sphere(p.mu, p.alpha_tpp, p.ct, metric="oaspl_db")
+        self.zenoh.publish_sphere(p, look, self.pipe.r_ref, *self._sphere_axes)
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:

@@ -64,7 +64,7 @@ class Health:
         self.lock = threading.Lock()
         self.messages_in: Counter = Counter()  # link -> messages
         self.rejected: Counter = Counter()  # reason -> messages
-        self.ring = None  # the input ring (service/outputs/ring.py): its drop-oldest overflow count
+        self.ring = None  # the input ring (service/links/ring.py): its drop-oldest overflow count
         self.predictions = 0
         self.stale_samples = 0
         self.stale_periods = 0

@@ -29,7 +29,7 @@ Live (messages given with the receiver's time), an input stream is stale also wh
 ago than its timeout (plus :data:`WALL_SLACK_S`) on the receiver's clock: a vehicle clock that creeps or stands
 still cannot keep a silent stream fresh.
 
-A sample is ``stale`` when an input a prediction rests on (:data:`service.pipeline.REQUIRED`) is stale or not
+A sample is ``stale`` when an input a prediction rests on (:data:`service.state.REQUIRED`) is stale or not
 finite; the daemon never predicts from it. Nothing here raises on data: bad messages are counted.
 """
 
@@ -39,12 +39,18 @@ import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from service.pipeline import REQUIRED
-from service.state import AIR_TEMPERATURE_RANGE, ALIGNS, MAX_HOLD_TIMEOUTS, SAME_TIME_S, TIMEOUTS, pressure_altitude
+from qsam_contract import COMPONENT_ID, CONTROL_NAMES
+from service.state import (
+    AIR_TEMPERATURE_RANGE,
+    ALIGNS,
+    MAX_HOLD_TIMEOUTS,
+    REQUIRED,
+    SAME_TIME_S,
+    TIMEOUTS,
+    pressure_altitude,
+)
 from service.telemetry._common import BACK_TOLERANCE_S, FORWARD_JUMP_S
 from service.telemetry.tlog import (
-    COMPONENT_ID,
-    CONTROL_NAMES,
     FIELDS,
     IMU_PRIORITY,
     PRESSURE_PRIORITY,
@@ -77,14 +83,21 @@ MAX_PENDING = 256
 
 @dataclass
 class LiveSample:
-    """One live state sample: the time [s, vehicle clock], ``stale``, the keyword arguments of
-    :meth:`service.pipeline.Pipeline.step` and, for the outputs, a few state values (SI)."""
+    """One live state sample: the time [s, vehicle clock], ``stale``, the inputs of the pipeline's chain and, for
+    the outputs, a few state values (SI: ``airspeed``, ``flight_path``, the roll ``phi`` and heading ``psi``)."""
 
     t: float
     stale: bool
     inputs: dict
     extra: dict = field(default_factory=dict)
     stale_fields: tuple = ()
+
+    def keywords(self) -> dict:
+        """The keyword arguments of :meth:`service.pipeline.Pipeline.step` (:meth:`service.pipeline.Inputs.one`):
+        the inputs, the state's airspeed and flight path for the outputs, and ``stale``."""
+        ex = self.extra
+        return {**self.inputs, "airspeed": ex.get("airspeed", math.nan), "flight_path": ex.get("flight_path", math.nan),
+                "stale": self.stale}
 
 
 class SenderClock:

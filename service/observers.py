@@ -254,6 +254,8 @@ def _sphere1(c, v):
     r = math.sqrt(x * x + y * y + z * z)
     if r == 0.0:
         return math.nan, math.nan, 0.0
+    if math.isnan(r):  # an unknown position: no direction (as to_sphere; min/max would make the elevation 90 deg)
+        return math.nan, math.nan, math.nan
     return math.atan2(y, x) % (2.0 * math.pi), math.asin(max(-1.0, min(1.0, z / r))), r
 
 

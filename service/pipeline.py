@@ -1,45 +1,54 @@
 """The online pipeline: state -> quasi-steady rotor -> table lookup -> observers -> propagation -> advisories.
 
-One :class:`Pipeline` serves ``qsam replay`` (a whole state series at once, :meth:`Pipeline.run`) and the
-live daemon (one sample at a time, :meth:`Pipeline.step`); every stage is a pure function of the service
-modules (docs/architecture.md §4-6, docs/service.md):
+One chain, :meth:`Pipeline.predict`, from the inputs of ``n`` samples in time order (:class:`Inputs`) to their
+:class:`service.predictions.Predictions`, for ``qsam replay`` (a whole state series, :meth:`Pipeline.run`) and
+the live daemon (one sample, :meth:`Pipeline.step`, or a burst, :meth:`Pipeline.step_many`) alike. Every stage
+is a pure function of the service modules (docs/architecture.md §4-6, docs/service.md):
 
-1. :func:`service.qsam.map_states` / :func:`~service.qsam.map_sample`: rotor force -> controls -> quasi-steady
-   flapping -> (mu, alpha_TPP, C_T), with ``outside_model`` flags;
+1. :func:`service.qsam.map_states`: rotor force -> controls -> quasi-steady flapping -> (mu, alpha_TPP, C_T),
+   with ``outside_model`` flags;
 2. :func:`service.observers.observer_geometry`: each observer as (azimuth, elevation, distance) in TPP axes;
-3. :meth:`tablegen.table.Table.harmonics`: the 40 BPF harmonics of the total toward each observer at r_ref,
-   clamped to the grid and flagged ``outside_envelope`` (never extrapolated);
+3. :meth:`tablegen.table.Table.harmonics_series`: the 40 BPF harmonics of the total toward each observer at
+   r_ref, clamped to the grid and flagged ``outside_envelope`` (never extrapolated);
 4. :func:`service.propagation.propagate_harmonics` and :func:`~service.propagation.band_metrics`: spreading,
    ISO 9613-1 absorption per harmonic, optional ground reflection, then OASPL / LF / BVISPL / dBA rebuilt from
    the harmonics; the time a ground observer hears it is the emission time plus r / c;
 5. :func:`service.advisories.step` per observer on BVISPL, with hysteresis and a remedy from the table's
-   gradient at the current state.
+   gradient at the current state, sample by sample.
+
+One live sample takes the scalar twins of stages 1-3 (:func:`service.qsam.map_sample`,
+:func:`service.observers.observer_geometry_one`, :meth:`tablegen.table.Table.harmonics`: no numpy per
+observer), an implementation detail: the predictions are the same to the solvers' round-off
+(tests/test_pipeline_core.py, on a real replayed log and on a simulated flight). The live path keeps the
+advisory states and the solver's warm start from one call to the next; :meth:`Pipeline.run` starts afresh.
 
 A prediction is never made from stale data: a sample whose state rests on a stale input (attitude,
 accelerometer, velocity) is marked ``stale`` and its levels are NaN. A state the rotor model cannot represent
 (``outside_model``: e.g. a multicopter's thrust coefficient) gets no levels either. A state inside the model but
 beyond the table's grid gets the levels of the nearest grid edge, flagged ``outside_envelope``; such levels never
-raise or clear an advisory.
+raise or clear an advisory. The geometry and the Q-SAM state are given for every sample.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from qsam_contract import N_HARMONICS
 from service.advisories import AdvisorySettings, AdvisoryState, may_change, remedy, step
 from service.observers import observer_geometry, observer_geometry_one
+from service.predictions import LEVELS, Prediction, Predictions
 from service.propagation import band_metrics, propagate_harmonics
-from service.qsam import QsamModel, TablePoint, describe_reasons, map_sample, map_states
+from service.qsam import QsamModel, TablePoint, map_sample, map_states
+from service.state import REQUIRED
 from tablegen.aircraft import load_aircraft_text
 from tablegen.errors import ConfigError
 
-#: State fields a prediction rests on; a sample where any is stale gives no prediction.
-REQUIRED = ("theta", "q", "u", "w", "fx", "fz")
-#: Metrics per observer in the outputs.
-LEVELS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+__all__ = ["LEVELS", "REQUIRED", "Inputs", "Pipeline", "Prediction", "Predictions", "check_table_for_config"]
+
+_NAN = math.nan
 
 
 def check_table_for_config(table, config) -> None:
@@ -50,32 +59,112 @@ def check_table_for_config(table, config) -> None:
                           f"{config.path or ''} expects {config.aircraft!r} ([table] aircraft)")  # fmt: skip
 
 
-@dataclass
-class Predictions:
-    """Predictions over a series (arrays (n,) or (n, n_observers)); ``events`` the advisory changes."""
+@dataclass(frozen=True)
+class Inputs:
+    """What the chain takes of ``n`` samples in time order, SI (docs/service.md §6): arrays (n,), or Python
+    floats for one live sample (:meth:`one`, the scalar fast path).
 
-    t: np.ndarray
-    observers: tuple
-    mu: np.ndarray
-    alpha_tpp: np.ndarray
-    ct: np.ndarray
-    theta0: np.ndarray
-    B1: np.ndarray
-    a1: np.ndarray
-    outside_model: np.ndarray
-    outside_reason: np.ndarray
-    outside_envelope: np.ndarray
-    stale: np.ndarray
-    azimuth: np.ndarray
-    elevation: np.ndarray
-    distance: np.ndarray
-    t_heard: np.ndarray
-    levels: dict
-    advisory: np.ndarray
-    events: list = field(default_factory=list)
+    ``omega``, ``theta0``, ``B1``: NaN (or None) where not known (the nominal rotor speed; the controls solved);
+    ``heading``, ``roll``, ``track`` [rad] (the track: the air-relative flight path's direction from north);
+    ``position`` (n, 3) the hub NED [m] or None; ``air_velocity`` (n, 3) NED [m/s], the rotor's velocity
+    through the air; ``stale``: the sample rests on a stale input (no levels, no advisory step, no warm start);
+    ``airspeed``, ``flight_path``: the state's, for the outputs.
+    """
+
+    t: object
+    rho: object
+    u: object
+    w: object
+    q: object
+    fx: object
+    fz: object
+    theta: object
+    omega: object
+    theta0: object
+    B1: object
+    heading: object
+    roll: object
+    track: object
+    position: object
+    air_velocity: object
+    stale: object
+    airspeed: object
+    flight_path: object
+    scalar: bool = False
 
     def __len__(self) -> int:
-        return self.t.size
+        return 1 if self.scalar else len(self.t)
+
+    @classmethod
+    def one(cls, t, *, rho, u, w, q, fx, fz, theta, omega=None, theta0=None, B1=None, heading=0.0, roll=0.0,
+            track=None, position=None, air_velocity=None, stale=False, airspeed=_NAN, flight_path=_NAN) -> Inputs:
+        """One live sample (the keyword arguments of :meth:`Pipeline.step`); ``air_velocity`` (north, east,
+        down) where finite, else (u, 0, w) rotated to NED; ``track`` the heading where not given."""
+        vel = _live_air_velocity(air_velocity, u, w, theta, heading, roll)
+        return cls(float(t), rho, u, w, q, fx, fz, theta, omega, theta0, B1, heading, roll,
+                   heading if track is None else track, position, vel, bool(stale), airspeed, flight_path, True)
+
+    @classmethod
+    def many(cls, rows) -> Inputs:
+        """Several live samples: ``rows`` a sequence of ``(t, inputs)``, ``inputs`` the keyword arguments of
+        :meth:`one` (one row: :meth:`one` itself)."""
+        if len(rows) == 1:
+            return cls.one(rows[0][0], **rows[0][1])
+        ins = [r[1] for r in rows]
+
+        def col(key, default=np.nan):
+            return np.array([float(default if d.get(key) is None else d[key]) for d in ins])
+
+        def controls(key):  # NaN where a sample does not report it (the controls are solved there)
+            return col(key) if any(d.get(key) is not None for d in ins) else None
+
+        heading, roll = col("heading", 0.0), col("roll", 0.0)
+        u, w, theta = col("u"), col("w"), col("theta")
+        track = np.where(np.isnan(tr := col("track")), heading, tr)  # the heading where not given
+        position = None
+        if any(d.get("position") is not None for d in ins):
+            position = np.array([np.full(3, np.nan) if d.get("position") is None else
+                                 np.asarray(d["position"], float).reshape(3) for d in ins])  # fmt: skip
+        vel = _live_air_velocity([d.get("air_velocity") for d in ins], u, w, theta, heading, roll)
+        return cls(np.array([float(r[0]) for r in rows]), col("rho"), u, w, col("q"), col("fx"), col("fz"), theta,
+                   col("omega"), controls("theta0"), controls("B1"), heading, roll, track, position, vel,
+                   np.array([bool(d.get("stale", False)) for d in ins]), col("airspeed"), col("flight_path"))
+
+    def row(self, i: int) -> Inputs:
+        """Sample ``i`` of a series as one sample (:meth:`one`'s form, the scalar path)."""
+        if self.scalar:
+            return self
+
+        def at(x):
+            return None if x is None else x[i]
+
+        return Inputs.one(float(self.t[i]), rho=float(self.rho[i]), u=float(self.u[i]), w=float(self.w[i]),
+                          q=float(self.q[i]), fx=float(self.fx[i]), fz=float(self.fz[i]), theta=float(self.theta[i]),
+                          omega=_opt_float(at(self.omega)), theta0=_opt_float(at(self.theta0)),
+                          B1=_opt_float(at(self.B1)), heading=float(self.heading[i]), roll=float(self.roll[i]),
+                          track=float(self.track[i]), position=None if self.position is None else
+                          tuple(float(v) for v in self.position[i]),
+                          air_velocity=tuple(float(v) for v in self.air_velocity[i]), stale=bool(self.stale[i]),
+                          airspeed=float(self.airspeed[i]), flight_path=float(self.flight_path[i]))  # fmt: skip
+
+    @classmethod
+    def from_state(cls, state) -> Inputs:
+        """A :class:`service.state.State` (replay): ``stale`` where a field of :data:`REQUIRED` is stale or not
+        finite, the track and the air velocity from the ground velocity and the wind where known."""
+        n = len(state)
+        stale = np.zeros(n, dtype=bool)
+        for name in REQUIRED:
+            f = state.fields.get(name)
+            stale |= np.ones(n, dtype=bool) if f is None else (np.asarray(f.stale, bool) | ~np.isfinite(f.values))
+        position = None
+        if all(x in state.fields for x in ("n", "e", "d")):
+            position = np.stack([state.n, state.e, state.d], axis=1)
+        heading = np.nan_to_num(_opt(state, "psi", 0.0))
+        nan = np.full(n, np.nan)
+        return cls(np.asarray(state.t, float), state.density, state.u, state.w, state.q, state.fx, state.fz,
+                   state.theta, state.omega, _opt(state, "theta0"), _opt(state, "B1"), heading,
+                   np.nan_to_num(_opt(state, "phi", 0.0)), _track(state, heading), position, _air_velocity_ned(state),
+                   stale, _field(state, "airspeed", nan), _field(state, "flight_path", nan))  # fmt: skip
 
 
 class Pipeline:
@@ -102,6 +191,8 @@ class Pipeline:
         self.settings = {o.name: AdvisorySettings(**{**_settings_dict(config.advisory),
                                                      "on_db": config.thresholds.get(o.name, config.advisory.on_db)})
                          for o in self.observers}  # fmt: skip
+        self._on_list = [self.settings[name].on_db for name in self.names]
+        self._on = np.array(self._on_list)
         self.ground_down = None
         if config.propagation.ground != "none" and config.ground_altitude is not None:
             ref_alt = config.reference.altitude if config.reference is not None else 0.0
@@ -109,49 +200,154 @@ class Pipeline:
         self._adv = {n: AdvisoryState() for n in self.names}
         self._last = None
 
-    # ------------------------------------------------------------------ one sample at a time (live)
     def reset(self) -> None:
+        """Forget the advisory states and the solver's warm start (a new flight)."""
         self._adv = {n: AdvisoryState() for n in self.names}
         self._last = None
 
-    def _levels_at(self, mu, alpha, ct, geo, i):
-        """Harmonics toward every observer at one state -> propagated metrics; returns (metrics, outside)."""
-        az, el = geo.azimuth[i], geo.elevation[i]
+    def active_advisories(self) -> list[str]:
+        return [s.message for s in self._adv.values() if s.active]
+
+    # ------------------------------------------------------------------ the chain
+    def predict(self, inputs: Inputs, progress=None) -> Predictions:
+        """The chain (module docstring) over ``inputs``, continuing the advisory states and the solver's warm
+        start of the calls before; ``progress(i, n)`` is told before and after the table read."""
+        n, one = len(inputs), inputs.scalar
+        if one:  # stages 1-3 on Python floats (module docstring)
+            tp = self._map_one(inputs)
+            geo = self._geometry_one(inputs, tp)
+            cols = _columns_one(tp)
+            good = _finite(tp.mu, tp.alpha_tpp, tp.ct) and tp.ct > 0
+            flags = np.array([[inputs.stale, good and not tp.outside_model and not inputs.stale]])
+            stale, valid = flags[:, 0], flags[:, 1]
+        else:
+            tp = self._map_series(inputs)
+            geo = self._geometry_series(inputs, tp)
+            cols = {f: np.asarray(getattr(tp, f), float) for f in _CARRIED}
+            cols["outside_model"] = np.asarray(tp.outside_model, bool)
+            cols["outside_reason"] = np.asarray(tp.outside_reason, np.int64)
+            stale = np.asarray(inputs.stale, bool)
+            mu, ct = cols["mu"], cols["ct"]
+            with np.errstate(invalid="ignore"):
+                good = np.isfinite(mu) & np.isfinite(cols["alpha_tpp"]) & np.isfinite(ct) & (ct > 0)
+            valid = good & ~cols["outside_model"] & ~stale
+        if progress is not None:
+            progress(0, n)
+        ms, outside_env = self._lookup_one(tp, geo) if one and valid[0] else self._lookup_series(cols, geo, valid)
+        if progress is not None:
+            progress(n, n)
+        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
+                                   image_distance=geo.image_distance if self.ground_down is not None else None)
+        met = band_metrics(prop, self.bpf, harmonics=False)  # NaN where no harmonics were read
+        levels = {m: getattr(met, m) for m in LEVELS}
+        t = np.array([inputs.t]) if one else np.asarray(inputs.t, float)
+        may_advise = [bool(valid[0]) and not outside_env[0]] if one else valid & ~outside_env
+        advisory, events, at = self._advise_series(t, cols, geo, may_advise, levels["bvispl_db"])
+        if one:
+            if good and not inputs.stale:  # the next sample's warm start
+                self._last = tp
+        elif (ok := np.nonzero(good & ~stale)[0]).size:
+            self._last = TablePoint(**{f: getattr(tp, f)[ok[-1]] for f in _TABLE_POINT_FIELDS})
+        c = self.config.propagation.speed_of_sound
+        if one:  # the state's values for the outputs, in one array
+            echo = np.array([[_float(inputs.airspeed), _float(inputs.flight_path), _float(inputs.theta),
+                              _float(inputs.q)]])  # fmt: skip
+            airspeed, flight_path, pitch, q = echo[:, 0], echo[:, 1], echo[:, 2], echo[:, 3]
+        else:
+            airspeed, flight_path, pitch, q = (_col(x, n) for x in (inputs.airspeed, inputs.flight_path,
+                                                                     inputs.theta, inputs.q))  # fmt: skip
+        return Predictions(
+            t=t, observers=self.names, mu=cols["mu"], alpha_tpp=cols["alpha_tpp"], ct=cols["ct"],
+            theta0=cols["theta0"], B1=cols["B1"], a1=cols["a1"], outside_model=cols["outside_model"],
+            outside_reason=cols["outside_reason"], outside_envelope=outside_env, stale=stale, predicted=valid,
+            azimuth=geo.azimuth, elevation=geo.elevation, distance=geo.distance,
+            t_heard=np.where(geo.ground[None, :], t[:, None] + geo.path_distance / c, np.nan), levels=levels,
+            advisory=advisory, airspeed=airspeed, flight_path=flight_path, pitch=pitch, q=q, events=tuple(events),
+            event_samples=tuple(at),
+        )  # fmt: skip
+
+    def _map_series(self, x: Inputs) -> TablePoint:
+        guess = None
+        if self._last is not None and math.isfinite(self._last.a1) and math.isfinite(self._last.lambda_tpp):
+            guess = (self._last.a1, self._last.lambda_tpp)
+        return map_states(self.model, rho=x.rho, u=x.u, w=x.w, q=x.q, fx=x.fx, fz=x.fz, omega=x.omega,
+                          theta0=x.theta0, B1=x.B1, guess=guess, continuity=True)  # fmt: skip
+
+    def _map_one(self, x: Inputs) -> TablePoint:
+        return map_sample(self.model, rho=x.rho, u=x.u, w=x.w, q=x.q, fx=x.fx, fz=x.fz, omega=x.omega,
+                          theta0=x.theta0, B1=x.B1, previous=self._last)  # fmt: skip
+
+    def _geometry_series(self, x: Inputs, tp):
+        return observer_geometry(self.observers, pitch=np.nan_to_num(x.theta), tpp_tilt=np.nan_to_num(tp.tpp_tilt),
+                                 b1=np.nan_to_num(tp.b1), heading=x.heading, roll=x.roll, track=x.track,
+                                 position=x.position, default_distance=self.r_ref, ground_down=self.ground_down,
+                                 velocity=x.air_velocity, speed_of_sound=self.config.propagation.speed_of_sound)
+
+    def _geometry_one(self, x: Inputs, tp):
+        pos = None if x.position is None else np.asarray(x.position, float).reshape(1, 3)
+        return observer_geometry_one(self.observers, pitch=_finite_or_0(x.theta), tpp_tilt=_finite_or_0(tp.tpp_tilt),
+                                     b1=_finite_or_0(tp.b1), heading=x.heading, roll=x.roll, track=x.track,
+                                     position=pos, default_distance=self.r_ref, ground_down=self.ground_down,
+                                     velocity=x.air_velocity, speed_of_sound=self.config.propagation.speed_of_sound)
+
+    def _lookup_one(self, tp, geo):
+        """The harmonics toward every observer at one valid state: ``(mean squares (1, k, 40) [Pa^2],
+        outside_envelope (1,))``; NaN toward an observer without a direction."""
+        az, el = geo.azimuth[0], geo.elevation[0]
         ok = np.isfinite(az) & np.isfinite(el)
         outside = False
         if ok.all():  # the usual case: every observer has a direction
-            look = self.table.harmonics(mu, alpha, ct, az, el)
+            look = self.table.harmonics(tp.mu, tp.alpha_tpp, tp.ct, az, el)
             ms, outside = look.values, bool(look.outside_envelope)
         else:
-            ms = np.full((len(self.names), 40), np.nan)
+            ms = np.full((len(self.names), N_HARMONICS), np.nan)
             if ok.any():
-                look = self.table.harmonics(mu, alpha, ct, az[ok], el[ok])
+                look = self.table.harmonics(tp.mu, tp.alpha_tpp, tp.ct, az[ok], el[ok])
                 ms[ok] = look.values
                 outside = bool(look.outside_envelope)
-        prop = propagate_harmonics(ms, self.r_ref, geo.distance[i], self.bpf, self.config.propagation,
-                                   image_distance=geo.image_distance[i] if self.ground_down is not None else None)
-        return band_metrics(prop, self.bpf, harmonics=False), outside
+        return ms[None], np.array([outside])
 
-    def _series_levels(self, tp, geo, valid):
-        """The table read for all ``valid`` samples at once (samples in the same grid cell together), then the
-        propagation: ``(mean squares (n, k, 40) [Pa^2], outside_envelope (n,), band metrics)``."""
+    def _lookup_series(self, cols, geo, valid):
+        """The table read for all ``valid`` samples at once (samples in the same grid cell together):
+        ``(mean squares (n, k, 40) [Pa^2], outside_envelope (n,))``, NaN where not valid."""
         n, k = len(valid), len(self.names)
-        ms = np.full((n, k, 40), np.nan)
+        ms = np.full((n, k, N_HARMONICS), np.nan)
         outside_env = np.zeros(n, dtype=bool)
         dir_ok = np.isfinite(geo.azimuth) & np.isfinite(geo.elevation)
         rows = np.nonzero(valid)[0]
         if rows.size:
             idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
                                         np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
-            vals, out_env, _ = self.table.harmonics_series(tp.mu[rows], tp.alpha_tpp[rows], tp.ct[rows], idx)
+            vals, out_env, _ = self.table.harmonics_series(cols["mu"][rows], cols["alpha_tpp"][rows], cols["ct"][rows],
+                                                           idx)  # fmt: skip
             vals[~dir_ok[rows]] = np.nan
             ms[rows] = vals
             outside_env[rows] = out_env
-        prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
-                                   image_distance=geo.image_distance if self.ground_down is not None else None)
-        with np.errstate(invalid="ignore"):
-            met = band_metrics(prop, self.bpf)
-        return ms, outside_env, met
+        return ms, outside_env
+
+    def _advise_series(self, t, cols, geo, may_advise, bvispl):
+        """The advisories stepped sample by sample where ``may_advise`` (levels inside the table's grid):
+        ``(advisory text per sample, events, the sample of each event)``."""
+        n = len(t)
+        advisory = np.array([""], dtype=object) if n == 1 else np.full(n, "", dtype=object)
+        events, at = [], []
+        current = " | ".join(self.active_advisories())
+        if n == 1:  # (no numpy on one sample: NaN compares False)
+            maybe = [any(b >= on for b, on in zip(bvispl[0].tolist(), self._on_list, strict=True))]
+        else:
+            maybe = np.any(np.nan_to_num(bvispl, nan=-np.inf) >= self._on[None, :], axis=1)
+        mu, alpha, ct = cols["mu"], cols["alpha_tpp"], cols["ct"]
+        for i in range(n):
+            if not maybe[i] and not current:  # nothing active and nothing loud: no advisory can change
+                continue
+            if may_advise[i]:
+                evs = self._advise(float(t[i]), float(mu[i]), float(alpha[i]), float(ct[i]), geo, i, bvispl[i])
+                if evs:
+                    events += evs
+                    at += [i] * len(evs)
+                    current = " | ".join(self.active_advisories())
+            advisory[i] = current
+        return advisory, events, at
 
     def _advise(self, t, mu, alpha, ct, geo, i, bvispl):
         events = []
@@ -176,103 +372,24 @@ class Pipeline:
                 events.append(ev)
         return events
 
-    def _geometry_rows(self, t, geo, i) -> dict:
-        """Per observer (azimuth, elevation [rad], distance [m], time heard [s], NaN for directions) at sample i."""
-        c = self.config.propagation.speed_of_sound
-        path = geo.path_distance
-        return {name: (float(geo.azimuth[i, j]), float(geo.elevation[i, j]), float(geo.distance[i, j]),
-                       float(t) + float(path[i, j]) / c if geo.ground[j] else math.nan)
-                for j, name in enumerate(self.names)}  # fmt: skip
-
-    def active_advisories(self) -> list[str]:
-        return [s.message for s in self._adv.values() if s.active]
-
-    # ------------------------------------------------------------------ a whole series (replay)
+    # ------------------------------------------------------------------ the entry points
     def run(self, state, progress=None) -> Predictions:
-        """Predictions at every sample of a :class:`service.state.State` (replay, as fast as possible)."""
-        n = len(state)
-        stale = np.zeros(n, dtype=bool)
-        for name in REQUIRED:
-            f = state.fields.get(name)
-            stale |= np.ones(n, dtype=bool) if f is None else (np.asarray(f.stale, bool) | ~np.isfinite(f.values))
-        rho = state.density
-        tp = map_states(self.model, rho=rho, u=state.u, w=state.w, q=state.q, fx=state.fx, fz=state.fz,
-                        omega=state.omega, theta0=_opt(state, "theta0"), B1=_opt(state, "B1"))  # fmt: skip
-        position = None
-        if all(x in state.fields for x in ("n", "e", "d")):
-            position = np.stack([state.n, state.e, state.d], axis=1)
-        heading = np.nan_to_num(_opt(state, "psi", 0.0))
-        roll = np.nan_to_num(_opt(state, "phi", 0.0))
-        kw = {"pitch": np.nan_to_num(state.theta), "tpp_tilt": np.nan_to_num(tp.tpp_tilt), "b1": np.nan_to_num(tp.b1),
-              "heading": heading, "roll": roll, "track": _track(state, heading), "position": position,
-              "default_distance": self.r_ref, "ground_down": self.ground_down}
-        c = self.config.propagation.speed_of_sound
-        # looked up where the table's observer moving with the hub has the same emission geometry
-        geo = observer_geometry(self.observers, **kw, velocity=_air_velocity_ned(state), speed_of_sound=c)
-        valid = ~stale & ~np.asarray(tp.outside_model, bool) & np.isfinite(tp.mu) & np.isfinite(tp.alpha_tpp) \
-            & np.isfinite(tp.ct) & (np.nan_to_num(tp.ct) > 0)
-        if progress is not None:
-            progress(0, n)
-        ms, outside_env, met = self._series_levels(tp, geo, valid)
-        if progress is not None:
-            progress(n, n)
-        has = np.isfinite(ms[..., 0])
-        levels = {m: np.where(has, np.asarray(getattr(met, m)), np.nan) for m in LEVELS}
-        advisory = np.full(n, "", dtype=object)
-        events = []
+        """Predictions at every sample of a :class:`service.state.State` (replay, as fast as possible), from a
+        fresh start (:meth:`reset`)."""
         self.reset()
-        current = ""
-        on = np.array([self.settings[name].on_db for name in self.names])
-        maybe = np.any(np.nan_to_num(levels["bvispl_db"], nan=-np.inf) >= on[None, :], axis=1)
-        for i in range(n):
-            if not maybe[i] and not current:  # nothing active and nothing loud: no advisory can change
-                continue
-            if valid[i] and not outside_env[i]:  # clamped levels never raise or clear an advisory
-                events += self._advise(float(state.t[i]), float(tp.mu[i]), float(tp.alpha_tpp[i]), float(tp.ct[i]),
-                                       geo, i, levels["bvispl_db"][i])  # fmt: skip
-                current = " | ".join(self.active_advisories())
-            advisory[i] = current
-        t_heard = np.where(geo.ground[None, :], state.t[:, None] + geo.path_distance / c, np.nan)
-        return Predictions(
-            t=np.asarray(state.t, float), observers=self.names, mu=tp.mu, alpha_tpp=tp.alpha_tpp, ct=tp.ct,
-            theta0=tp.theta0, B1=tp.B1, a1=tp.a1, outside_model=np.asarray(tp.outside_model, bool),
-            outside_reason=np.asarray(tp.outside_reason), outside_envelope=outside_env, stale=stale,
-            azimuth=geo.azimuth, elevation=geo.elevation, distance=geo.distance, t_heard=t_heard, levels=levels,
-            advisory=advisory, events=events,
-        )  # fmt: skip
+        return self.predict(Inputs.from_state(state), progress=progress)
 
-    # ------------------------------------------------------------------ one sample (live)
-    def step(self, t, *, rho, u, w, q, fx, fz, theta, omega=None, theta0=None, B1=None, heading=0.0, roll=0.0,
-             track=None, position=None, air_velocity=None):
-        """One live prediction: a dict with the Q-SAM state, flags, per-observer ``levels``, ``geometry``
-        (:meth:`_geometry_rows`) and advisory ``events`` (levels and geometry empty outside the model).
+    def step(self, t, **inputs) -> Prediction:
+        """One live prediction (:meth:`Inputs.one` names the keyword arguments)."""
+        return self.predict(Inputs.one(t, **inputs))[0]
 
-        ``air_velocity`` (north, east, down) [m/s] is the rotor's velocity through the air, sideslip included
-        (the ground velocity minus the wind, as :meth:`run` takes it); without it, (u, 0, w) rotated to NED."""
-        tp, out = self._map(t, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1)
-        if not (math.isfinite(tp.mu) and math.isfinite(tp.alpha_tpp) and math.isfinite(tp.ct) and tp.ct > 0):
-            return out
-        self._last = tp
-        if tp.outside_model:
-            return out
-        pos = None if position is None else np.asarray(position, float).reshape(1, 3)
-        geo = observer_geometry_one(self.observers, pitch=theta, tpp_tilt=tp.tpp_tilt, b1=tp.b1, heading=heading,
-                                    roll=roll, track=track, position=pos, default_distance=self.r_ref,
-                                    ground_down=self.ground_down,
-                                    velocity=_live_air_velocity(air_velocity, u, w, theta, heading, roll),
-                                    speed_of_sound=self.config.propagation.speed_of_sound)  # fmt: skip
-        met, outside = self._levels_at(tp.mu, tp.alpha_tpp, tp.ct, geo, 0)
-        out["geometry"] = self._geometry_rows(t, geo, 0)
-        out["outside_envelope"] = outside
-        cols = [np.asarray(getattr(met, m)).tolist() for m in LEVELS]
-        out["levels"] = {name: dict(zip(LEVELS, (c[j] for c in cols), strict=True))
-                         for j, name in enumerate(self.names)}
-        if not outside:
-            out["events"] = self._advise(float(t), tp.mu, tp.alpha_tpp, tp.ct, geo, 0, met.bvispl_db)
-        out["advisory"] = " | ".join(self.active_advisories())
-        return out
+    def step_many(self, samples) -> list[Prediction]:
+        """:meth:`step` for several live samples in order, ``samples`` a sequence of ``(t, inputs)`` (or the rows
+        of :meth:`Inputs.many`): one prediction per sample, the same to the solvers' round-off as one at a time
+        (tests/test_pipeline_live.py). The daemon uses it when its input ring holds more than one sample."""
+        return list(self.predict(Inputs.many(samples))) if len(samples) else []
 
-    def rehearse(self, t, **inputs) -> dict:
+    def rehearse(self, t, **inputs) -> Prediction:
         """:meth:`step` without its effects: the advisory states and the solver's warm start are as before, so
         the next :meth:`step` gives what it would have given without this call (tests/test_pipeline_live.py).
         The daemon's pre-warm (service/daemon.py) runs it just before a periodic input's next sample is due,
@@ -284,100 +401,47 @@ class Pipeline:
         finally:
             self._adv, self._last = adv, last
 
-    def _map(self, t, *, rho, u, w, q, fx, fz, omega=None, theta0=None, B1=None):
-        tp = map_sample(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1,
-                        previous=self._last)  # fmt: skip
-        out = {"t": float(t), "mu": tp.mu, "alpha_tpp": tp.alpha_tpp, "ct": tp.ct, "theta0": tp.theta0,
-               "B1": tp.B1, "a1": tp.a1, "outside_model": bool(tp.outside_model),
-               "outside_reason": describe_reasons(int(tp.outside_reason)), "outside_envelope": False,
-               "levels": {}, "geometry": {}, "events": []}  # fmt: skip
-        return tp, out
 
-    def state_only(self, t, *, rho, u, w, q, fx, fz, theta=None, omega=None, theta0=None, B1=None, **_geometry):
-        """The Q-SAM state of a sample that gets no prediction (a stale one, for the record): :meth:`step`'s
-        dict with empty levels; advisories and the solver's warm start are left as they are."""
-        return self._map(t, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=theta0, B1=B1)[1]
+#: TablePoint fields the predictions carry.
+_CARRIED = ("mu", "alpha_tpp", "ct", "theta0", "B1", "a1")
+_TABLE_POINT_FIELDS = tuple(TablePoint.__dataclass_fields__)
 
-    # ------------------------------------------------------------------ a burst of samples (live, behind)
-    def step_many(self, samples) -> list[dict]:
-        """:meth:`step` for several live samples in order, ``samples`` a sequence of ``(t, inputs)`` with the
-        keyword arguments of :meth:`step`; returns one output dict per sample (the same keys and, to the
-        rounding of the solvers, the same numbers; tests/test_pipeline_live.py).
 
-        The daemon uses it when its input ring holds more than one sample: the rotor mapping, the geometry, the
-        table read and the propagation are vectorised over the burst (as :meth:`run`), the advisories stepped
-        sample by sample. It keeps the daemon's rate above its input's when the samples come faster than
-        :meth:`step` alone can take them.
-        """
-        n = len(samples)
-        if n == 0:
-            return []
-        if n == 1:
-            return [self.step(samples[0][0], **samples[0][1])]
-        t = np.array([float(x[0]) for x in samples])
-        ins = [x[1] for x in samples]
+def _columns_one(tp) -> dict:
+    """The TablePoint fields the predictions carry, of one sample, as arrays of one."""
+    vals = np.array([[getattr(tp, f) for f in _CARRIED]], dtype=float)
+    out = {f: vals[:, j] for j, f in enumerate(_CARRIED)}
+    out["outside_model"] = np.array([bool(tp.outside_model)])
+    out["outside_reason"] = np.array([int(tp.outside_reason)], dtype=np.int64)
+    return out
 
-        def col(key, default=np.nan):
-            return np.array([float(default if d.get(key) is None else d[key]) for d in ins])
 
-        controls = {}
-        for key in ("theta0", "B1"):
-            given = [d.get(key) is not None for d in ins]
-            if all(given):
-                controls[key] = col(key)
-            elif any(given):  # some samples report the controls, some not: one at a time
-                return [self.step(tt, **d) for tt, d in samples]
-            else:
-                controls[key] = None
-        rho, u, w, q, fx, fz, theta = (col(k) for k in ("rho", "u", "w", "q", "fx", "fz", "theta"))
-        omega = col("omega")
-        heading, roll = col("heading", 0.0), col("roll", 0.0)
-        track = np.where(np.isnan(tr := col("track")), heading, tr)  # as step(): the heading where not given
-        guess = None
-        if self._last is not None and math.isfinite(self._last.a1) and math.isfinite(self._last.lambda_tpp):
-            guess = (self._last.a1, self._last.lambda_tpp)
-        tp = map_states(self.model, rho=rho, u=u, w=w, q=q, fx=fx, fz=fz, omega=omega, theta0=controls["theta0"],
-                        B1=controls["B1"], guess=guess, continuity=True)  # fmt: skip
-        good = np.isfinite(tp.mu) & np.isfinite(tp.alpha_tpp) & np.isfinite(tp.ct) & (np.nan_to_num(tp.ct) > 0)
-        valid = good & ~np.asarray(tp.outside_model, bool)
-        has_pos = [d.get("position") is not None for d in ins]
-        position = None
-        if any(has_pos):
-            position = np.array([np.asarray(d["position"], float).reshape(3) if h else np.full(3, np.nan)
-                                 for d, h in zip(ins, has_pos, strict=True)])  # fmt: skip
-        c = self.config.propagation.speed_of_sound
-        geo = observer_geometry(self.observers, pitch=theta, tpp_tilt=np.nan_to_num(tp.tpp_tilt),
-                                b1=np.nan_to_num(tp.b1), heading=heading, roll=roll, track=track, position=position,
-                                default_distance=self.r_ref, ground_down=self.ground_down,
-                                velocity=_live_air_velocity([d.get("air_velocity") for d in ins], u, w, theta, heading,
-                                                            roll),
-                                speed_of_sound=c)  # fmt: skip
-        _, outside_env, met = self._series_levels(tp, geo, valid)
-        mets = {m: np.asarray(getattr(met, m)) for m in LEVELS}
-        outs = []
-        last_good = None
-        for i in range(n):
-            out = {"t": float(t[i]), "mu": float(tp.mu[i]), "alpha_tpp": float(tp.alpha_tpp[i]), "ct": float(tp.ct[i]),
-                   "theta0": float(tp.theta0[i]), "B1": float(tp.B1[i]), "a1": float(tp.a1[i]),
-                   "outside_model": bool(tp.outside_model[i]),
-                   "outside_reason": describe_reasons(int(tp.outside_reason[i])), "outside_envelope": False,
-                   "levels": {}, "geometry": {}, "events": []}  # fmt: skip
-            outs.append(out)
-            if not good[i]:
-                continue
-            last_good = i
-            if not valid[i]:
-                continue
-            out["outside_envelope"] = bool(outside_env[i])
-            out["geometry"] = self._geometry_rows(t[i], geo, i)
-            out["levels"] = {name: {m: float(mets[m][i, j]) for m in LEVELS} for j, name in enumerate(self.names)}
-            if not outside_env[i]:
-                out["events"] = self._advise(float(t[i]), float(tp.mu[i]), float(tp.alpha_tpp[i]), float(tp.ct[i]),
-                                             geo, i, mets["bvispl_db"][i])  # fmt: skip
-            out["advisory"] = " | ".join(self.active_advisories())
-        if last_good is not None:  # the next sample's warm start, as step() leaves it
-            self._last = TablePoint(**{f: getattr(tp, f)[last_good] for f in TablePoint.__dataclass_fields__})
-        return outs
+def _finite(*xs) -> bool:
+    return all(math.isfinite(x) for x in xs)
+
+
+def _col(x, n: int) -> np.ndarray:
+    """A value per sample as a float array (n,) (None: NaN)."""
+    if isinstance(x, np.ndarray):
+        return x.astype(float, copy=False)
+    return np.full(n, math.nan if x is None else float(x))
+
+
+def _opt_float(x):
+    return None if x is None else float(x)
+
+
+def _float(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def _finite_or_0(x) -> float:
+    return float(x) if x is not None and math.isfinite(x) else 0.0
+
+
+def _field(state, name, default):
+    f = state.fields.get(name)
+    return default if f is None else np.asarray(f.values, float)
 
 
 def _settings_dict(s: AdvisorySettings) -> dict:

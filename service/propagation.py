@@ -17,7 +17,9 @@ f_h = h BPF) this module applies
 Then it rebuilds the metrics from the propagated harmonics (:func:`band_metrics`): OASPL (harmonics 1-40), LF
 (1-6), BVISPL (6-40) and A-weighted OASPL (IEC 61672-1 A-weighting at f_h). The per-source mean squares of the
 table do not add up to the total (the sources interfere), so only the total is propagated. OASPL here is the sum
-of harmonics 1-40 (the table's own OASPL also counts any energy above 40 BPF and between harmonics).
+of harmonics 1-40 (the table's own OASPL also counts any energy above 40 BPF and between harmonics). The bands,
+the reference pressure, :func:`level_db` and :func:`a_weighting_db` are the contract's (qsam_contract): the same
+maths as the table build's.
 
 The retarded time: what a ground observer hears at t was emitted at the time t_e solving
 ``t = t_e + |x_obs - x_hub(t_e)| / c`` (:func:`emission_time`); for a replay the other way round is explicit,
@@ -32,11 +34,23 @@ from functools import lru_cache
 
 import numpy as np
 
+from qsam_contract import BVI_BAND, LF_BAND, P_REF, a_weighting_db, level_db
 from tablegen.errors import InputRangeError
 
-#: Reference pressure [Pa].
-P_REF = 20e-6
-_FLOOR = 1e-30
+__all__ = [
+    "GROUND_MODELS",
+    "P_REF",
+    "HarmonicMetrics",
+    "PropagationOptions",
+    "a_weighting_db",
+    "absorption_db_per_m",
+    "band_metrics",
+    "emission_time",
+    "level_db",
+    "propagate_harmonics",
+    "reception_time",
+]
+
 #: ISO 9613-1 reference conditions: pressure [kPa], temperature [K], triple-point temperature [K].
 _PR_KPA, _T0, _T01 = 101.325, 293.15, 273.16
 GROUND_MODELS = ("none", "hard", "incoherent")
@@ -78,21 +92,6 @@ def absorption_db_per_m(frequency, temperature_k=293.15, relative_humidity=70.0,
     f2 = f * f
     return 8.686 * f2 * (1.84e-11 / p_rel * tr**0.5 + tr**-2.5 * (
         0.01275 * math.exp(-2239.1 / t) / (fro + f2 / fro) + 0.1068 * math.exp(-3352.0 / t) / (frn + f2 / frn)))
-
-
-def a_weighting_db(frequency):
-    """A-weighting A(f) [dB], IEC 61672-1:2013 eq. (E.6), normalised to 0 dB at 1 kHz (A_1000 = -2.000 dB).
-
-    ``A(f) = 20 log10(f4^2 f^4 / ((f^2 + f1^2) sqrt(f^2 + f2^2) sqrt(f^2 + f3^2) (f^2 + f4^2))) - A_1000`` with
-    f1 = 20.598997 Hz, f2 = 107.65265 Hz, f3 = 737.86223 Hz, f4 = 12194.217 Hz (annex E). f = 0 gives -300 dB.
-    (The service may not import tablegen.acoustics, which has the same curve for the table build.)
-    """
-    f2 = np.asarray(frequency, dtype=float) ** 2
-    num = 12194.217**2 * f2 * f2
-    den = (f2 + 20.598997**2) * np.sqrt((f2 + 107.65265**2) * (f2 + 737.86223**2)) * (f2 + 12194.217**2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ra = np.where(f2 > 0, num / den, 1e-300)
-        return np.where(f2 > 0, 20.0 * np.log10(np.maximum(ra, 1e-300)) + 2.0, -300.0)
 
 
 @dataclass(frozen=True)
@@ -176,11 +175,6 @@ def propagate_harmonics(ms_ref, r_ref, distance, bpf, options: PropagationOption
     return ms_ref * r_ref**2 * gain
 
 
-def level_db(mean_square):
-    """10 log10(ms / p_ref^2) [dB] re 20 uPa; a zero mean square gives the floor (-206 dB)."""
-    return 10.0 * np.log10(np.maximum(np.asarray(mean_square, float), _FLOOR) / P_REF**2)
-
-
 @dataclass(frozen=True)
 class HarmonicMetrics:
     """Metrics rebuilt from BPF harmonics (arrays over the leading axes) [dB]: oaspl (1-H), lf (1-6),
@@ -194,7 +188,7 @@ class HarmonicMetrics:
     harmonic_db: np.ndarray | None
 
 
-def band_metrics(ms, bpf, lf=(1, 6), bvi=(6, 40), harmonics: bool = True) -> HarmonicMetrics:
+def band_metrics(ms, bpf, lf=LF_BAND, bvi=BVI_BAND, harmonics: bool = True) -> HarmonicMetrics:
     """OASPL, LF, BVISPL and A-weighted OASPL from the mean squares of BPF harmonics 1..H (..., H) [Pa^2];
     ``harmonic_db`` too unless ``harmonics=False`` (then None)."""
     ms = np.asarray(ms, dtype=float)

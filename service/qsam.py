@@ -127,7 +127,8 @@ def _reasons_array(nonfinite, sol):
         ctl = ~((sol.theta0 >= THETA0_RANGE[0]) & (sol.theta0 <= THETA0_RANGE[1]) & (np.abs(sol.B1) <= B1_MAX))
     r |= np.where(ctl, CONTROL_RANGE, 0)
     r |= np.where(sol.unique, 0, AMBIGUOUS)
-    return r.astype(np.int64)
+    # a non-finite input: only that (as map_sample): the ranges of a result that was never computed say nothing
+    return np.where(nonfinite, NONFINITE_INPUT | NOT_CONVERGED, r).astype(np.int64)
 
 
 def map_states(model: QsamModel, *, rho, u, w, q, fx, fz, omega=None, theta0=None, B1=None, A1=0.0,

@@ -59,6 +59,9 @@ AIR_TEMPERATURE_RANGE = (180.0, 340.0)
 #: damaged stretch of a log as if it were a measurement (docs/service.md §6).
 MAX_HOLD_TIMEOUTS = 10.0
 SOURCES = ("measured", "derived", "default", "missing")
+#: State fields a prediction rests on: a sample where any is stale or not finite gives no prediction
+#: (service/pipeline.py, service/live.py).
+REQUIRED = ("theta", "q", "u", "w", "fx", "fz")
 #: How inputs are brought to the state's times (:func:`_resample`); the live daemon's default is causal.
 ALIGNS = ("interpolate", "extrapolate", "latest")
 #: Sample times within this of a state time count as at it (the rounding of the logs' clocks) [s].

@@ -1,4 +1,4 @@
-"""The live ``csv`` sink (service/outputs/csv_sink.py): rate limit, append after a restart, refusals."""
+"""The live ``csv`` sink (service/links/csv_sink.py): rate limit, append after a restart, refusals."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from service.outputs.csv_sink import CsvSink, header, row
+from service.links.csv_sink import CsvSink, header, row
 from tablegen.errors import InputRangeError
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from service.config import ZenohSettings
-from service.outputs.zenoh_link import session_config
+from service.links.zenoh_link import session_config
 from tests.conftest import REPO, free_ports
 from tests.test_replay import CONFIG, qsam, read_csv
 

@@ -116,9 +116,9 @@ def test_sighup_stops_the_daemon_cleanly(replay_table, tmp_path):
 
 
 def test_the_kernels_dropped_datagrams_are_counted():
-    """service.outputs.mavlink_link.udp_drops reads the kernel's drop counter of a real UDP socket: a socket with
+    """service.links.mavlink_link.udp_drops reads the kernel's drop counter of a real UDP socket: a socket with
     a small receive buffer that nobody reads drops most of a burst, and the counter says how many."""
-    from service.outputs.mavlink_link import udp_drops
+    from service.links.mavlink_link import udp_drops
 
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
@@ -152,7 +152,7 @@ def test_the_daemons_health_carries_the_kernel_drop_counter(replay_table, tmp_pa
     """The daemon's stopped-log health has the MAVLink socket's kernel drops (0 here) while it ran: the
     ``status`` health of the running daemon carries it per link."""
     from service.config import ZenohSettings
-    from service.outputs.zenoh_link import session_config
+    from service.links.zenoh_link import session_config
 
     zenoh = pytest.importorskip("zenoh")
     zport, mport = free_ports(2)

@@ -16,8 +16,8 @@ import sys
 
 import pytest
 
-from service.cli import MAX_REPLAY_PREDICTIONS, MAX_REPLAY_RATE_HZ
 from service.cli import main as qsam_main
+from service.commands.replay import MAX_REPLAY_PREDICTIONS, MAX_REPLAY_RATE_HZ
 from tablegen.cli import main as tablegen_main
 from tablegen.commands.plot import MAX_DESCENTS, MAX_DIRECT_POINTS
 from tablegen.commands.simulate import MAX_STEPS

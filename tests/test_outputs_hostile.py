@@ -314,7 +314,7 @@ def test_daemon_refuses_a_csv_sink_it_cannot_write_at_start_up(replay_table, tmp
 
 SINK_SCRIPT = """
 import json, math, sys
-from service.outputs.csv_sink import CsvSink, row
+from service.links.csv_sink import CsvSink, row
 sink = CsvSink(sys.argv[1], ["school"], rate_hz=1000.0)
 obs = [(80.0, 70.0, 60.0, 75.0, math.pi, -0.5, 100.0, math.nan)]
 results = [sink.write(0.01 * i, row(t=0.01 * i, airspeed=38.0, flight_path=0.0, pitch=0.03, q=0.0, mu=0.15,

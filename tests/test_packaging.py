@@ -33,7 +33,7 @@ def test_every_python_package_of_the_source_tree_is_listed_in_pyproject():
     """A new sub-package that is not listed would be missing from the wheel (the list is explicit because
     ``tablegen.data`` lives outside ``tablegen/``)."""
     listed = set(_pyproject()["tool"]["setuptools"]["packages"])
-    found = {".".join(p.parent.relative_to(REPO).parts) for top in ("tablegen", "service")
+    found = {".".join(p.parent.relative_to(REPO).parts) for top in ("tablegen", "service", "qsam_contract")
              for p in (REPO / top).rglob("__init__.py") if ".venv" not in p.parts}
     assert listed == found | {"tablegen.data"}
 
@@ -60,7 +60,7 @@ def test_wheel_installed_in_a_fresh_venv_finds_the_shipped_aircraft(tmp_path):
     src.mkdir()
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(REPO / name, src / name)
-    for name in ("tablegen", "service", "configs"):
+    for name in ("tablegen", "service", "qsam_contract", "configs"):
         shutil.copytree(REPO / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     dist = tmp_path / "dist"
     isolation = ["--no-build-isolation"] if _build_requirements_present() else []  # else fetched by pip

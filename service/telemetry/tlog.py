@@ -25,16 +25,15 @@ from collections import Counter
 
 import numpy as np
 
+from qsam_contract import CONTROL_NAMES
 from service.errors import TelemetryError
 from service.telemetry._common import Counters, Records, Stream, TelemetryLog
 from tablegen.atmosphere import G0
 
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
-#: MAV_COMP_ID_ONBOARD_COMPUTER: the component id this service sends as (so its own messages are never input).
-COMPONENT_ID = 191
-#: NAMED_VALUE_FLOAT names under which ``tablegen simulate --out FILE.tlog`` records the blade controls [rad].
-CONTROL_NAMES = {"QSAM_TH0": "theta0", "QSAM_A1": "A1", "QSAM_B1": "B1"}
+# CONTROL_NAMES (the NAMED_VALUE_FLOAT names of the blade controls that tablegen simulate records) and
+# COMPONENT_ID (the component the service sends as) are the contract's (qsam_contract).
 
 MG = G0 / 1000.0  # one milli-g in m/s^2
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from qsam_contract import BVI_BAND, LF_BAND, METRICS, N_HARMONICS, P_REF, a_weighting_db, level_db
 from tablegen.errors import InputRangeError
 
 __all__ = [
@@ -40,15 +41,8 @@ __all__ = [
     "spectrum",
 ]
 
-P_REF = 20e-6
-"""Reference pressure [Pa]."""
-
-_FLOOR = 1e-30
-
-
-def level_db(mean_square):
-    """Sound pressure level 10 log10(ms / p_ref²) [dB] of a mean-square pressure [Pa²]."""
-    return 10.0 * np.log10(np.maximum(np.asarray(mean_square, float), _FLOOR) / P_REF**2)
+# P_REF (20 uPa), level_db (with the 1e-30 Pa^2 floor) and a_weighting_db (IEC 61672-1) are the contract's
+# (qsam_contract, shared with the service): one copy of the level maths for the table and the online metrics.
 
 
 def spectrum(p, dt):
@@ -78,22 +72,6 @@ def spectrum(p, dt):
     if n % 2 == 0:
         ms[..., -1] *= 0.5
     return np.fft.rfftfreq(n, d=dt), ms
-
-
-def a_weighting_db(frequency):
-    """A-weighting A(f) [dB], IEC 61672-1:2013 eq. (E.6), with A(1 kHz) = 0 dB.
-
-    Parameters
-    ----------
-    frequency : array_like
-        Frequency [Hz], ≥ 0 (A(0) = −inf is returned as −300 dB).
-    """
-    f2 = np.asarray(frequency, dtype=float) ** 2
-    num = 12194.217**2 * f2**2
-    den = (f2 + 20.598997**2) * np.sqrt((f2 + 107.65265**2) * (f2 + 737.86223**2)) * (f2 + 12194.217**2)
-    with np.errstate(divide="ignore"):
-        ra = np.where(f2 > 0, num / den, 0.0)
-        return np.where(f2 > 0, 20.0 * np.log10(np.maximum(ra, 1e-300)) + 2.0, -300.0)
 
 
 def band_level_db(frequency, mean_square, f_lo, f_hi, rtol=1e-9):
@@ -129,7 +107,7 @@ class NoiseMetrics:
     bpf: float
 
 
-def noise_metrics(p, dt, bpf, n_harmonics=40, lf=(1, 6), bvi=(6, 40), revolution_frequency=None):
+def noise_metrics(p, dt, bpf, n_harmonics=N_HARMONICS, lf=LF_BAND, bvi=BVI_BAND, revolution_frequency=None):
     """OASPL, LF band, BVISPL, A-weighted OASPL and per-harmonic levels (seed §2.3.1, §5.2.1).
 
     Parameters
@@ -183,10 +161,11 @@ def noise_metrics(p, dt, bpf, n_harmonics=40, lf=(1, 6), bvi=(6, 40), revolution
 
 
 #: Names of the four levels :func:`harmonic_levels` returns, in its order (the table's and the manoeuvre's metrics).
-LEVEL_NAMES = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+LEVEL_NAMES = METRICS
 
 
-def harmonic_levels(amplitude, n_blades, revolution_frequency, n_harmonics=40, lf=(1, 6), bvi=(6, 40)):
+def harmonic_levels(amplitude, n_blades, revolution_frequency, n_harmonics=N_HARMONICS, lf=LF_BAND,
+                    bvi=BVI_BAND):
     """Levels of harmonic noise from the complex bin amplitudes of a one-revolution record (tablegen.point).
 
     Parameters

@@ -18,25 +18,29 @@ import struct
 import threading
 import time
 
+from qsam_contract import COMPONENT_ID, NAMED_VALUES
 from service.health import log
-from service.telemetry.tlog import COMPONENT_ID, MAV_AUTOPILOT_INVALID
+from service.telemetry.tlog import MAV_AUTOPILOT_INVALID
+
+__all__ = ["COMPONENT_ID", "NAMED_VALUES", "GroundStation", "MavlinkInput", "check_url", "connect", "named_values"]
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 FLOAT32_MAX = 3.4028234663852886e38
 MAV_STATE_ACTIVE = 4
 MAV_SEVERITY_WARNING, MAV_SEVERITY_NOTICE = 4, 5
-#: NAMED_VALUE_FLOAT names (at most 10 characters) and what they carry (docs/service.md §6).
-NAMED_VALUES = {
-    "QS_MU": "advance ratio mu of the Q-SAM state [-]",
-    "QS_ATPP": "alpha_TPP [deg]",
-    "QS_CT": "thrust coefficient C_T [-]",
-    "QS_BVI": "highest BVISPL over the observers [dB]",
-    "QS_OASPL": "highest OASPL over the observers [dB]",
-    "QS_DBA": "highest A-weighted OASPL over the observers [dBA]",
-    "QS_ADV": "1 while a BVI advisory is active, else 0",
-    "QS_STALE": "1 while the inputs are stale (no prediction), else 0",
-}
-assert all(len(k) <= 10 for k in NAMED_VALUES)
+DEG = 180.0 / math.pi
+
+
+def named_values(p, stale: bool) -> dict:
+    """The NAMED_VALUE_FLOAT values (the contract's :data:`qsam_contract.NAMED_VALUES`, docs/service.md §6) of
+    the latest :class:`service.predictions.Prediction` ``p``: ``QS_STALE`` alone while stale or before the
+    first prediction; None for a value not known (not sent)."""
+    vals = {"QS_STALE": 1.0 if stale else 0.0}
+    if p is not None and not stale:
+        vals.update({"QS_MU": p.mu, "QS_ATPP": p.alpha_tpp * DEG, "QS_CT": p.ct, "QS_BVI": p.top("bvispl_db"),
+                     "QS_OASPL": p.top("oaspl_db"), "QS_DBA": p.top("oaspl_dba"),
+                     "QS_ADV": 1.0 if p.advisory else 0.0})  # fmt: skip
+    return vals
 
 
 def mavutil():
@@ -268,6 +272,11 @@ class GroundStation:
         for name, v in values.items():  # a float32 field: a value it cannot hold is not sent
             if v is not None and math.isfinite(v) and abs(v) <= FLOAT32_MAX:
                 self._send(self.mav.named_value_float_encode(ms, name.encode(), float(v)))
+
+    def advisory(self, ev) -> None:
+        """The STATUSTEXT of an advisory change (a :class:`service.advisories.AdvisoryEvent`)."""
+        raised = ev.kind == "raised"
+        self.statustext(ev.message if raised else f"cleared: {ev.message}", raised)
 
     def statustext(self, text: str, raised: bool) -> None:
         """One STATUSTEXT, in 50-byte chunks of one ``id`` (MAVLink 2 ground stations join them)."""

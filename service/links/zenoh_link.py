@@ -9,15 +9,46 @@ Default session: peer mode on explicit loopback endpoints, multicast scouting of
   ``stale`` / ``stopping`` with the health counters, at 1 Hz and at every change; ``P/sphere``: the table's
   OASPL sphere at the current state at ``sphere_rate_hz``;
 - ``P/alive``: a liveliness token, undeclared when the daemon stops.
+
+The payloads are made here from the pipeline's :class:`service.predictions.Prediction` and the daemon's
+status (:func:`prediction_json` and the ``publish_*`` methods): SI numbers except the ``*_deg`` angles,
+``null`` for a number that is not finite.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import threading
 import time
 
 from service.health import log
+from service.qsam import describe_reasons
+
+DEG = 180.0 / math.pi
+
+
+def _num(x, nd=6):
+    return round(float(x), nd) if x is not None and math.isfinite(float(x)) else None
+
+
+def prediction_json(p) -> dict:
+    """The ``P/prediction`` object of a :class:`service.predictions.Prediction` (docs/service.md §6)."""
+    return {
+        "t": _num(p.t, 4), "stale": False,
+        "mu": _num(p.mu), "alpha_tpp_deg": _num(p.alpha_tpp * DEG, 4), "ct": _num(p.ct, 7),
+        "theta0_deg": _num(p.theta0 * DEG, 4), "B1_deg": _num(p.B1 * DEG, 4), "a1_deg": _num(p.a1 * DEG, 4),
+        "airspeed_m_s": _num(p.airspeed, 3), "outside_model": p.outside_model,
+        "outside_reason": describe_reasons(p.outside_reason) if p.outside_model else "",
+        "outside_envelope": p.outside_envelope,
+        "observers": {name: {k: _num(v, 3) for k, v in lv.items()} for name, lv in p.levels.items()},
+        "advisory": p.advisory,
+    }  # fmt: skip
+
+
+def prediction_payload(p) -> bytes:
+    """:func:`prediction_json` encoded (what ``P/prediction`` carries)."""
+    return json.dumps(prediction_json(p)).encode()
 
 
 def session_config(settings):
@@ -76,6 +107,30 @@ class ZenohLink:
 
     def put(self, kind: str, payload: bytes) -> None:
         self.pubs[kind].put(payload)
+
+    def publish_prediction(self, p) -> None:
+        self.put("prediction", prediction_payload(p))
+
+    def publish_advisory(self, ev, active: str) -> None:
+        """One advisory change (a :class:`service.advisories.AdvisoryEvent`) with the advisories then active."""
+        self.put("advisory", json.dumps({"t": _num(ev.time, 4), "kind": ev.kind, "observer": ev.observer,
+                                         "level_db": _num(ev.level_db, 2), "message": ev.message,
+                                         "active": active}).encode())  # fmt: skip
+
+    def publish_status(self, status: str, health: dict, state_age_s: dict, vehicle) -> None:
+        """``P/status``: the status, the health counters, the age of each link's latest fresh state [s] and the
+        vehicle's (system id, component id) or None."""
+        self.put("status", json.dumps({"status": status, "health": health, "state_age_s": state_age_s,
+                                       "vehicle": list(vehicle) if vehicle else None}, default=str).encode())
+
+    def publish_sphere(self, p, look, r_ref: float, azimuth_deg: list, elevation_deg: list) -> None:
+        """``P/sphere``: the table's OASPL sphere ``look`` (a :class:`tablegen.table.Lookup`) at the state of the
+        prediction ``p``, on the table's directions [deg]."""
+        obj = {"t": _num(p.t, 4), "metric": "oaspl_db", "r_ref_m": r_ref, "mu": _num(p.mu),
+               "alpha_tpp_deg": _num(p.alpha_tpp * DEG, 4), "ct": _num(p.ct, 7),
+               "outside_envelope": bool(look.outside_envelope), "azimuth_deg": azimuth_deg,
+               "elevation_deg": elevation_deg, "levels_db": [[_num(v, 2) for v in row] for row in look.values]}
+        self.put("sphere", json.dumps(obj).encode())
 
     def close(self) -> None:
         """Undeclare the subscriber, the publishers and the token, then close the session."""

@@ -5,11 +5,14 @@ theta0_deg, B1_deg, a1_deg, stale, outside_model, outside_envelope, outside_reas
 name as a column prefix, :func:`column_name`) ``oaspl_db, lf_db, bvispl_db, oaspl_dba, azimuth_deg,
 elevation_deg, distance_m, t_heard_s``, then ``advisory``. Empty cells are not-a-number.
 
-:class:`CsvSink` records the live predictions at most at ``[output] rate_hz`` rows per second (stale samples as
-rows with ``stale = 1``, their Q-SAM state where computable and no levels, as the replay writes them; the live
-sink leaves their observer geometry empty too). A file that exists with the same header is
-appended to (a restarted daemon loses nothing); one with another header is refused at start-up, as is a file
-that cannot be written (:class:`CsvSink`).
+One writer: :func:`prediction_row` makes the row of a :class:`service.predictions.Prediction`, for the whole file
+of ``qsam replay`` (:func:`write_predictions`) and for the live sink (:meth:`CsvSink.record`) alike, so a live
+recording has the replay's rows. Stale samples are rows with ``stale = 1``, their Q-SAM state and observer
+geometry where computable and no levels.
+
+:class:`CsvSink` records the live predictions at most at ``[output] rate_hz`` rows per second. A file that
+exists with the same header is appended to (a restarted daemon loses nothing); one with another header is
+refused at start-up, as is a file that cannot be written (:class:`CsvSink`).
 """
 
 from __future__ import annotations
@@ -18,7 +21,11 @@ import csv
 import math
 import os
 import re
+import time
 from pathlib import Path
+
+from service.predictions import LEVELS
+from service.qsam import describe_reasons
 
 DEG = 180.0 / math.pi
 STATE_COLUMNS = ("t_s", "airspeed_m_s", "flight_path_deg", "pitch_deg", "q_deg_s", "mu", "alpha_tpp_deg", "ct",
@@ -61,6 +68,39 @@ def row(*, t, airspeed, flight_path, pitch, q, mu, alpha_tpp, ct, theta0, B1, a1
                 cell(dist, 1, 1), cell(heard, 1, 3)]  # fmt: skip
     out.append(advisory)
     return out
+
+
+def prediction_row(p) -> list:
+    """The row of one :class:`service.predictions.Prediction` (:func:`row`)."""
+    nan4 = (math.nan,) * len(LEVELS)
+    obs = []
+    for name in p.observers:
+        lv = p.levels.get(name)
+        obs.append((*(nan4 if lv is None else (lv[m] for m in LEVELS)), *p.geometry[name]))
+    return row(t=p.t, airspeed=p.airspeed, flight_path=p.flight_path, pitch=p.pitch, q=p.q, mu=p.mu,
+               alpha_tpp=p.alpha_tpp, ct=p.ct, theta0=p.theta0, B1=p.B1, a1=p.a1, stale=p.stale,
+               outside_model=p.outside_model, outside_envelope=p.outside_envelope,
+               outside_reason=describe_reasons(p.outside_reason), observers=obs, advisory=p.advisory)
+
+
+def write_predictions(path, pred, realtime: bool = False) -> int:
+    """The predictions CSV of ``qsam replay`` (:class:`service.predictions.Predictions`, one row per sample);
+    ``realtime``: each row written at its sample's time after the first. ``path``: a
+    :class:`tablegen.files.Output` (written whole or not at all) or a plain path. Returns the rows written."""
+    from tablegen.files import Output, output
+
+    target = path if isinstance(path, Output) else output("--out", path)
+    start = time.perf_counter()
+    with target.open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(header(pred.observers))
+        for p in pred:
+            if realtime:
+                lag = (p.t - pred.t[0]) - (time.perf_counter() - start)
+                if lag > 0:
+                    time.sleep(lag)
+            wr.writerow(prediction_row(p))
+    return len(pred)
 
 
 class CsvSink:
@@ -123,6 +163,10 @@ class CsvSink:
         """Whether a row at vehicle time ``t`` would be recorded (none within ``1 / rate_hz`` before; a time
         going back, a reboot, is recorded)."""
         return not (t - self._last_t < self.min_dt - 1e-9 and t >= self._last_t)
+
+    def record(self, p) -> bool:
+        """Record the row of a :class:`service.predictions.Prediction` (:func:`prediction_row`) if it is due."""
+        return self.due(p.t) and self.write(p.t, prediction_row(p))
 
     def write(self, t: float, values: list) -> bool:
         """Record one row (a :func:`row`) unless one was recorded less than ``1 / rate_hz`` before."""

@@ -1,0 +1,144 @@
+"""The online pipeline's result: one frozen type for a series and one for a sample (docs/service.md).
+
+:meth:`service.pipeline.Pipeline.predict` returns :class:`Predictions` (arrays over the samples and the
+observers) for a replayed log and for the live daemon alike; ``predictions[i]`` is the :class:`Prediction` of
+sample ``i`` (Python floats, the levels and geometry per observer name), which every output writes: the CSV of
+``qsam replay`` and of the daemon's ``csv`` sink (service/links/csv_sink.py), the daemon's zenoh JSON
+(service/links/zenoh_link.py) and its MAVLink values (service/links/mavlink_link.py). Nothing else is a
+prediction; nothing here formats one.
+
+SI units and radians; ``outside_reason`` is the bit set of :data:`service.qsam.REASONS`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from qsam_contract import METRICS
+
+#: Metrics per observer in the predictions (the contract's four levels).
+LEVELS = METRICS
+
+
+@dataclass(frozen=True)
+class Predictions:
+    """Predictions over ``n`` samples in time order: arrays (n,) or (n, n_observers).
+
+    ``predicted``: the levels rest on a table point (the sample is not stale, the rotor model represents it and
+    its point is finite); elsewhere the levels are NaN. ``events`` are the advisory changes, ``event_samples``
+    the sample each came at. ``airspeed``, ``flight_path``, ``pitch`` and ``q`` are the state's own values,
+    carried for the outputs.
+    """
+
+    t: np.ndarray
+    observers: tuple
+    mu: np.ndarray
+    alpha_tpp: np.ndarray
+    ct: np.ndarray
+    theta0: np.ndarray
+    B1: np.ndarray
+    a1: np.ndarray
+    outside_model: np.ndarray
+    outside_reason: np.ndarray
+    outside_envelope: np.ndarray
+    stale: np.ndarray
+    predicted: np.ndarray
+    azimuth: np.ndarray
+    elevation: np.ndarray
+    distance: np.ndarray
+    t_heard: np.ndarray
+    levels: Mapping
+    advisory: np.ndarray
+    airspeed: np.ndarray
+    flight_path: np.ndarray
+    pitch: np.ndarray
+    q: np.ndarray
+    events: tuple = ()
+    event_samples: tuple = ()
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def __getitem__(self, i: int) -> Prediction:
+        """The prediction of sample ``i`` (negative counts from the end)."""
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"sample {i} of {n}")
+        i %= n
+        names = self.observers
+        predicted = bool(self.predicted[i])
+        levels = {}
+        if predicted:
+            per = zip(*(self.levels[m][i].tolist() for m in LEVELS), strict=True)
+            levels = {name: dict(zip(LEVELS, vals, strict=True)) for name, vals in zip(names, per, strict=True)}
+        geo = zip(self.azimuth[i].tolist(), self.elevation[i].tolist(), self.distance[i].tolist(),
+                  self.t_heard[i].tolist(), strict=True)  # fmt: skip
+        events = tuple(ev for ev, j in zip(self.events, self.event_samples, strict=True) if j == i)
+        return Prediction(
+            t=float(self.t[i]), observers=names, mu=float(self.mu[i]), alpha_tpp=float(self.alpha_tpp[i]),
+            ct=float(self.ct[i]), theta0=float(self.theta0[i]), B1=float(self.B1[i]), a1=float(self.a1[i]),
+            outside_model=bool(self.outside_model[i]), outside_reason=int(self.outside_reason[i]),
+            outside_envelope=bool(self.outside_envelope[i]), stale=bool(self.stale[i]), predicted=predicted,
+            levels=levels, geometry=dict(zip(names, geo, strict=True)), advisory=str(self.advisory[i]),
+            events=events, airspeed=float(self.airspeed[i]), flight_path=float(self.flight_path[i]),
+            pitch=float(self.pitch[i]), q=float(self.q[i]),
+        )  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction(Mapping):
+    """The prediction of one sample (:class:`Predictions` for the fields): Python floats and flags;
+    ``levels`` ``{observer: {metric: dB}}`` (empty unless ``predicted``), ``geometry`` ``{observer: (azimuth
+    [rad], elevation [rad], distance [m], time heard [s], NaN for a direction)}`` on the table sphere,
+    ``events`` the advisory changes at this sample, ``advisory`` the active advisories joined by `` | ``.
+
+    It also reads as a mapping of its field names (``p["mu"]``, ``p.keys()``), the shape of the JSON object it
+    becomes."""
+
+    t: float
+    observers: tuple
+    mu: float
+    alpha_tpp: float
+    ct: float
+    theta0: float
+    B1: float
+    a1: float
+    outside_model: bool
+    outside_reason: int
+    outside_envelope: bool
+    stale: bool
+    predicted: bool
+    levels: Mapping
+    geometry: Mapping
+    advisory: str
+    events: tuple
+    airspeed: float = math.nan
+    flight_path: float = math.nan
+    pitch: float = math.nan
+    q: float = math.nan
+
+    def __getitem__(self, key: str):
+        if key not in _FIELDS:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self):
+        return iter(_FIELDS)
+
+    def __len__(self) -> int:
+        return len(_FIELDS)
+
+    def top(self, metric: str) -> float | None:
+        """The highest finite level of ``metric`` over the observers, or None."""
+        xs = [v[metric] for v in self.levels.values() if math.isfinite(v[metric])]
+        return max(xs) if xs else None
+
+
+_FIELDS = tuple(f.name for f in fields(Prediction))
