@@ -30,12 +30,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tablegen {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in (*COMMANDS, *(c for c in TABLE_COMMANDS if c not in COMMANDS)):
-        try:
+        try:  # a command module that fails to import is an error, never a command left out
             module = importlib.import_module(f"tablegen.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"tablegen.commands.{name}":
-                continue  # sub-command not built yet
-            raise
+        except ImportError as exc:
+            raise ImportError(f"tablegen: the command module tablegen.commands.{name} cannot be imported: "
+                              f"{exc}") from exc
         module.register(sub)
     return parser
 

@@ -13,11 +13,13 @@ from tablegen.errors import InputRangeError
 from tablegen.units import KT
 
 
-def add_aircraft_args(p: argparse.ArgumentParser) -> None:
+def add_aircraft_args(p: argparse.ArgumentParser, altitude_help: str | None = None) -> None:
+    """``--aircraft``, ``--altitude-m`` (``altitude_help``: its help where the command reads it otherwise) and
+    ``--isa-dt``."""
     p.add_argument("--aircraft", default=str(DEFAULT_AIRCRAFT), metavar="FILE.toml",
                    help="aircraft description (default: the shipped Bell 206B-3, configs/bell206b3.toml)")
     p.add_argument("--altitude-m", type=float, default=0.0, metavar="H",
-                   help="pressure altitude for the ISA density [m] (default 0)")
+                   help=altitude_help or "pressure altitude for the ISA density [m] (default 0)")
     p.add_argument("--isa-dt", type=float, default=0.0, metavar="DT",
                    help="temperature offset from ISA [K] (default 0)")
 

@@ -31,10 +31,8 @@ def register(sub) -> None:
         "fixed ground microphones (configs/microphones/*.toml) with the ideal ground reflection; write the "
         "pressure history per microphone and source (CSV) and the levels per rotor revolution (OASPL, BPF "
         "harmonics 1-6, LF band, BVISPL, dBA) to a second CSV next to it.")
-    add_aircraft_args(p)
-    p._option_string_actions["--altitude-m"].help = (
-        "pressure altitude of the ground [m] (default 0); the manoeuvre's initial.altitude_m is added to it "
-        "for the ISA density")
+    add_aircraft_args(p, altitude_help="pressure altitude of the ground [m] (default 0); the manoeuvre's "
+                      "initial.altitude_m is added to it for the ISA density")
     p.add_argument("--maneuver", required=True, metavar="FILE.toml", help="manoeuvre file (configs/maneuvers/)")
     p.add_argument("--microphones", required=True, metavar="FILE.toml",
                    help="microphone file (configs/microphones/), positions in NED about the ground below the start")

@@ -39,10 +39,8 @@ def register(sub) -> None:
                        "the trimmed initial condition of a manoeuvre file (configs/maneuvers/*.toml) and write "
                        "t, u, w, q, theta_B, position, a1, b1, alpha_TPP, C_T, mu and the controls as CSV, or the "
                        "flight as a MAVLink telemetry log (.tlog) for `qsam replay`.")
-    add_aircraft_args(p)
-    p._option_string_actions["--altitude-m"].help = (
-        "pressure altitude of the ground [m] (default 0); the manoeuvre's initial.altitude_m is added to it "
-        "for the ISA density")
+    add_aircraft_args(p, altitude_help="pressure altitude of the ground [m] (default 0); the manoeuvre's "
+                      "initial.altitude_m is added to it for the ISA density")
     p.add_argument("--maneuver", required=True, metavar="FILE.toml", help="manoeuvre file (configs/maneuvers/)")
     p.add_argument("--flapping", choices=FLAPPING_MODELS, default="second-order",
                    help="flapping model (default second-order)")
