@@ -86,7 +86,8 @@ def descent_sweep(aircraft, airspeed, descents, settings=None, rho=1.225):
 
 
 def plot_sweep(descents_deg, result, path, airspeed_kt):
-    """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10)."""
+    """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10). ``path``: a file
+    name, or a checked output (:class:`tablegen.files.Output`, written beside its target and renamed)."""
     from tablegen.plotting import pyplot
 
     plt = pyplot()
@@ -106,27 +107,75 @@ def plot_sweep(descents_deg, result, path, airspeed_kt):
     fig.suptitle(f"Descent-angle sweep at {airspeed_kt:g} kt (cf. seed Fig. 4.6, 4.8, 4.10); free field, "
                  "quasi-steady prescribed wake", fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        if hasattr(path, "writing"):
+            with path.writing() as target:
+                fig.savefig(target, dpi=110)
+        else:
+            fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
-def main(argv=None) -> int:
-    from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
-    from tablegen.commands._common import parse_values
+#: The most descent angles of one sweep: each is two table points computed directly (as ``tablegen plot
+#: --sweep``'s directly computed points, at most 50).
+MAX_DESCENTS = 50
+PROG = "descent_sweep.py"
 
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+
+def _parser() -> argparse.ArgumentParser:
+    from tablegen.aircraft import DEFAULT_AIRCRAFT
+
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--aircraft", default=str(DEFAULT_AIRCRAFT))
     p.add_argument("--airspeed-kt", type=float, default=60.0)
-    p.add_argument("--descent-deg", default="0:10.5:1.5", help="descent angles [deg] (positive = descending)")
+    p.add_argument("--descent-deg", default="0:10.5:1.5",
+                   help=f"descent angles [deg] (positive = descending), at most {MAX_DESCENTS}")
     p.add_argument("--inflow", default="uniform", choices=["uniform", "beddoes"],
                    help="inflow of the low-frequency loads (also the baseline of the bvi source)")
     p.add_argument("--plot", metavar="FILE.png")
     p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
-    aircraft = load_aircraft(args.aircraft)
-    descents = parse_values(args.descent_deg, "--descent-deg")
-    from tablegen.point import PointSettings
+    return p
 
+
+def main(argv=None) -> int:
+    """The command line, as ``tablegen``'s: every input and output checked before the work (the plot as every
+    output, tablegen.files), and a problem the user can cause one line on stderr with exit code 2."""
+    from tablegen.errors import UserError, one_line_warnings
+    from tablegen.files import arg_options, guarded_stdout, parse_guarded, path_error_line
+
+    parser = _parser()
+    args = parse_guarded(parser, argv, PROG)
+    if isinstance(args, int):
+        return args
+    one_line_warnings(PROG)
+    try:
+        with guarded_stdout():
+            return _run(args)
+    except UserError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission)
+        line = path_error_line(exc, arg_options(parser, args))
+        if line is None:
+            raise
+        print(f"{PROG}: error: {line}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args) -> int:
+    from tablegen.aircraft import load_aircraft
+    from tablegen.commands._common import check_plot_target, inputs_of, parse_values
+    from tablegen.point import PointSettings
+    from tablegen.trim import trim
+
+    plot = check_plot_target(args.plot, inputs=inputs_of(args, "--aircraft"))
+    aircraft = load_aircraft(args.aircraft)
+    descents = parse_values(args.descent_deg, "--descent-deg", max_count=MAX_DESCENTS)
+    trim(aircraft, args.airspeed_kt * KT, 0.0, 1.225)  # the airspeed refused before the sweep (one line)
     res = descent_sweep(aircraft, args.airspeed_kt * KT, np.radians(descents), PointSettings(inflow=args.inflow))
     if args.json:
         print(json.dumps({"descent_deg": descents.tolist(), "microphones": [m[0] for m in MICROPHONES],
@@ -141,8 +190,8 @@ def main(argv=None) -> int:
         for j, m in enumerate(MICROPHONES):
             k = int(np.argmax(res["total"][:, j]))
             print(f"{m[0]}: peak {res['total'][k, j]:.1f} dB at {descents[k]:.1f} deg descent")
-    if args.plot:
-        plot_sweep(descents, res, args.plot, args.airspeed_kt)
+    if plot is not None:
+        plot_sweep(descents, res, plot, args.airspeed_kt)
         if not args.json:
             print(f"plot: {args.plot}")
     return 0
