@@ -240,16 +240,7 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     preload = _bool("table.preload", table.get("preload", True))
     ac = _table(data, "aircraft")
     mass = _num("aircraft.mass_kg", ac["mass_kg"], 0.5, 50000.0, "the gross mass in kg") if "mass_kg" in ac else None
-    rsec = _table(data, "reference")
-    ref = None
-    if rsec:
-        missing = {"latitude_deg", "longitude_deg", "altitude_m"} - set(rsec)
-        if missing:
-            raise ConfigError(f"reference: missing {sorted(missing)}")
-        ref = GeoReference(math.radians(_num("reference.latitude_deg", rsec["latitude_deg"], -89.0, 89.0, "degrees")),
-                           math.radians(_num("reference.longitude_deg", rsec["longitude_deg"], -180.0, 360.0,
-                                             "degrees")),
-                           _num("reference.altitude_m", rsec["altitude_m"], -500.0, 9000.0, "metres"))
+    ref = _reference(data)
     raw_obs = data.get("observers", [])
     if not isinstance(raw_obs, list) or not raw_obs:
         raise ConfigError(f"observers: {raw_obs!r}; expected at least one [[observers]] table")
@@ -258,11 +249,43 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ConfigError(f"observers: duplicate name(s) {dup}; expected unique names")
+    advisory = _advisories(data)
+    thresholds = {}
+    for i, o in enumerate(raw_obs):
+        if "bvispl_on_db" in o:
+            thresholds[observers[i].name] = _num(f"observers[{i}].bvispl_on_db", o["bvispl_on_db"], 30.0, 150.0, "dB")
+    propagation, g_alt = _propagation(data)
+    rate, sinks, csv = _output(data)
+    daemon = _table(data, "daemon")
+    cpu_latency = daemon.get("cpu_latency_us")
+    if cpu_latency is not None:
+        cpu_latency = _int("daemon.cpu_latency_us", cpu_latency, 0, 1_000_000, "microseconds")
+    return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
+                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload,
+                         _bool("daemon.busy_poll", daemon.get("busy_poll", False)), cpu_latency,
+                         _bool("daemon.prewarm", daemon.get("prewarm", True)))
+
+
+def _reference(data) -> GeoReference | None:
+    """``[reference]``: the geodetic reference point of the ground observers, or None."""
+    rsec = _table(data, "reference")
+    if not rsec:
+        return None
+    missing = {"latitude_deg", "longitude_deg", "altitude_m"} - set(rsec)
+    if missing:
+        raise ConfigError(f"reference: missing {sorted(missing)}")
+    return GeoReference(math.radians(_num("reference.latitude_deg", rsec["latitude_deg"], -89.0, 89.0, "degrees")),
+                        math.radians(_num("reference.longitude_deg", rsec["longitude_deg"], -180.0, 360.0,
+                                          "degrees")),
+                        _num("reference.altitude_m", rsec["altitude_m"], -500.0, 9000.0, "metres"))
+
+
+def _advisories(data) -> AdvisorySettings:
     adv = _table(data, "advisories", required=True)
     if "bvispl_on_db" not in adv:
         raise ConfigError("advisories.bvispl_on_db: missing; expected the BVISPL threshold in dB (30 to 150)")
     on = _num("advisories.bvispl_on_db", adv["bvispl_on_db"], 30.0, 150.0, "dB")
-    advisory = AdvisorySettings(
+    return AdvisorySettings(
         on_db=on,
         hysteresis_db=_num("advisories.hysteresis_db", adv.get("hysteresis_db", 3.0), 0.0, 20.0, "dB"),
         hold_s=_num("advisories.hold_s", adv.get("hold_s", 5.0), 0.0, 600.0, "seconds"),
@@ -271,10 +294,10 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
         ct_step=_num("advisories.ct_step", adv.get("ct_step", 0.05), 0.005, 0.5, "a fraction of C_T"),
         min_gain_db=_num("advisories.min_gain_db", adv.get("min_gain_db", 0.2), 0.0, 10.0, "dB"),
     )
-    thresholds = {}
-    for i, o in enumerate(raw_obs):
-        if "bvispl_on_db" in o:
-            thresholds[observers[i].name] = _num(f"observers[{i}].bvispl_on_db", o["bvispl_on_db"], 30.0, 150.0, "dB")
+
+
+def _propagation(data):
+    """``[propagation]``: (PropagationOptions, the ground's altitude [m] or None)."""
     prop = _table(data, "propagation")
     absorption = prop.get("absorption", True)
     if not isinstance(absorption, bool):
@@ -296,6 +319,11 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     if ground != "none" and g_alt is None:
         raise ConfigError(f"propagation.ground_altitude_m: missing; the {ground!r} ground reflection needs the "
                           "ground's altitude in metres")
+    return propagation, g_alt
+
+
+def _output(data):
+    """``[output]``: (rate [Hz], sinks, the csv sink's path or None)."""
     out = _table(data, "output")
     rate = _num("output.rate_hz", out.get("rate_hz", 10.0), 0.1, 100.0, "Hz")
     sinks = out.get("sinks", ["zenoh"])
@@ -306,14 +334,7 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
         csv = _str("output.csv", csv, "a file path")
     if "csv" in sinks and csv is None:
         raise ConfigError("output.csv: missing; the csv sink needs a file path")
-    daemon = _table(data, "daemon")
-    cpu_latency = daemon.get("cpu_latency_us")
-    if cpu_latency is not None:
-        cpu_latency = _int("daemon.cpu_latency_us", cpu_latency, 0, 1_000_000, "microseconds")
-    return ServiceConfig(table_path, aircraft, mass, ref, observers, thresholds, advisory, propagation, g_alt, rate,
-                         tuple(sinks), csv, path, _mavlink(data), _zenoh(data), _health(data), cache_mb, preload,
-                         _bool("daemon.busy_poll", daemon.get("busy_poll", False)), cpu_latency,
-                         _bool("daemon.prewarm", daemon.get("prewarm", True)))
+    return rate, sinks, csv
 
 
 def _choice(where, raw, choices):

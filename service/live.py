@@ -495,34 +495,76 @@ class LiveState:
             self._prev_velocity = prev
 
     def sample(self, t: float) -> LiveSample:
-        """The state at ``t`` (module docstring), as :func:`service.state.build_state` would build it."""
-        tmo, S = self.tmo, self.series
-        stale: dict[str, bool] = {}
-        nan = math.nan
+        """The state at ``t`` (module docstring), as :func:`service.state.build_state` would build it: the
+        attitude and pitch rate, the air velocity, the specific force, then the air density, the rotor speed,
+        the controls and the geometry's inputs."""
+        S, get, nan = self.series, self._getter(t), math.nan
+        phi, theta, psi, q, stale = self._attitude(get, S)
+        att_stale = stale.pop("attitude")
+        air = self._air(get, S)
+        vel, vn, ve, vd, wn, we, wd, (sn, se, sd, swn) = air
+        if vel and "attitude" in S:
+            u, _v, w = _body_from_ned(phi, theta, psi, vn - wn, ve - we, vd - wd)
+            stale["u"] = stale["w"] = sn or se or sd or swn or att_stale
+        else:
+            u = w = nan
+            stale["u"] = stale["w"] = True
+        fx, fz, stale["fx"], stale["fz"] = self._force(t, get, S, phi, theta, psi, air, att_stale)
+        vals = {"theta": theta, "q": q, "u": u, "w": w, "fx": fx, "fz": fz}
+        bad = tuple(k for k in REQUIRED if stale[k] or not math.isfinite(vals[k]))
+        heading = psi if math.isfinite(psi) else 0.0
+        inputs = {"rho": self._density(get, S), "u": u, "w": w, "q": q, "fx": fx, "fz": fz, "theta": theta,
+                  "omega": self._omega(get, S), **self._controls(t, S), "heading": heading,
+                  "roll": phi if math.isfinite(phi) else 0.0, "track": _track(air, heading),
+                  "position": tuple(get("position_ned", k)[0] for k in ("n", "e", "d")) if "position_ned" in S
+                  else (nan, nan, nan),
+                  # the rotor's velocity through the air, NED, sideslip included (the replay's, service/pipeline.py)
+                  "air_velocity": (vn - wn, ve - we, vd - wd) if vel else None}  # fmt: skip
+        if vel:
+            airspeed = math.sqrt((vn - wn) ** 2 + (ve - we) ** 2 + (vd - wd) ** 2)
+            flight_path = math.atan2(-(vd - wd), math.hypot(vn - wn, ve - we))
+        else:
+            airspeed = flight_path = nan
+        extra = {"airspeed": airspeed, "flight_path": flight_path, "phi": phi, "psi": psi}
+        return LiveSample(t, bool(bad), inputs, extra, bad)
 
-        align, trigger, wall = self.align, self.trigger, self._wall
+    def _getter(self, t):
+        """``get(stream, name, angle=False) -> (value, stale)`` at ``t``: the stream's :meth:`_Series.at` with
+        its timeout, stale too when silent on the receiver's clock."""
+        tmo, S, align, trigger, wall = self.tmo, self.series, self.align, self.trigger, self._wall
 
         def get(stream, name, angle=False):
             s = S.get(stream)
             if s is None:
-                return nan, True
+                return math.nan, True
             timeout = tmo.get(stream, 1.0)
             v, st = s.at(name, t, timeout, angle, align, stream != trigger)
             if not st and wall is not None and s.last_wall is not None and wall - s.last_wall > timeout + WALL_SLACK_S:
                 st = True  # silent on the receiver's clock, whatever the vehicle's clock says
             return v, st
 
+        return get
+
+    @staticmethod
+    def _attitude(get, S):
+        """(roll, pitch, yaw, pitch rate, {"theta", "q", "attitude": stale})."""
         phi, s1 = get("attitude", "roll", True)
         theta, s2 = get("attitude", "pitch", True)
         psi, s3 = get("attitude", "yaw", True)
-        stale["theta"] = s2
-        att_stale = s1 or s2 or s3
+        stale = {"theta": s2, "attitude": s1 or s2 or s3}
         if "attitude" in S and S["attitude"].has("q"):
             q, stale["q"] = get("attitude", "q")
         elif "gyro" in S and S["gyro"].has("q"):
             q, stale["q"] = get("gyro", "q")
         else:
-            q, stale["q"] = nan, True
+            q, stale["q"] = math.nan, True
+        return phi, theta, psi, q, stale
+
+    @staticmethod
+    def _air(get, S):
+        """(a ground velocity stream exists, vn, ve, vd, wind n, e, d, (stale vn, ve, vd, wind)); calm air
+        without a wind estimate."""
+        nan = math.nan
         vel = S.get("velocity_ned")
         if vel is not None:
             (vn, sn), (ve, se) = get("velocity_ned", "vn"), get("velocity_ned", "ve")
@@ -543,69 +585,43 @@ class LiveState:
         else:
             wn = we = wd = 0.0
             swn = False
-        st_air = sn or se or sd or swn
-        if vel is not None and "attitude" in S:
-            u, _v, w = _body_from_ned(phi, theta, psi, vn - wn, ve - we, vd - wd)
-            stale["u"] = stale["w"] = st_air or att_stale
-        else:
-            u = w = nan
-            stale["u"] = stale["w"] = True
+        return vel is not None, vn, ve, vd, wn, we, wd, (sn, se, sd, swn)
+
+    def _force(self, t, get, S, phi, theta, psi, air, att_stale):
+        """The specific force (fx, fz, stale fx, stale fz): the accelerometer's, or without one the ground velocity
+        differentiated (backward, from the sample before), minus gravity, in body axes -- the replay's derived
+        specific force (service/state.py)."""
+        vel, vn, ve, vd, _wn, _we, _wd, (sn, se, sd, _swn) = air
         if "accel" in S:
-            fx, stale["fx"] = get("accel", "ax")
-            fz, stale["fz"] = get("accel", "az")
-        elif vel is not None and "attitude" in S and math.isfinite(vd):
-            # no accelerometer: the ground velocity differentiated (backward, from the sample before), minus
-            # gravity, in body axes -- the replay's derived specific force (service/state.py)
-            prev, self._prev_velocity = self._prev_velocity, (t, vn, ve, vd)
-            self._velocity_before = prev
-            if prev is not None and t > prev[0]:
-                dt = t - prev[0]
-                fx, _fy, fz = _body_from_ned(phi, theta, psi, (vn - prev[1]) / dt, (ve - prev[2]) / dt,
-                                             (vd - prev[3]) / dt - G0)
-            else:
-                fx = fz = nan
-            stale["fx"] = stale["fz"] = sn or se or sd or att_stale
-        else:
-            fx = fz = nan
-            stale["fx"] = stale["fz"] = True
-        rho = self._density(get, S)
+            (fx, sx), (fz, sz) = get("accel", "ax"), get("accel", "az")
+            return fx, fz, sx, sz
+        if not (vel and "attitude" in S and math.isfinite(vd)):
+            return math.nan, math.nan, True, True
+        prev, self._prev_velocity = self._prev_velocity, (t, vn, ve, vd)
+        self._velocity_before = prev
+        fx = fz = math.nan
+        if prev is not None and t > prev[0]:
+            dt = t - prev[0]
+            fx, _fy, fz = _body_from_ned(phi, theta, psi, (vn - prev[1]) / dt, (ve - prev[2]) / dt,
+                                         (vd - prev[3]) / dt - G0)
+        st = sn or se or sd or att_stale
+        return fx, fz, st, st
+
+    def _omega(self, get, S):
         if "rotor_speed" in S:
-            omega, _ = get("rotor_speed", "omega")
-        elif self.aircraft is not None:
-            omega = float(self.aircraft.rotor.omega)
-        else:
-            omega = nan
-        controls = {}
-        if "nvf:theta0" in S:  # the replay's controls stream exists when QSAM_TH0 is logged
-            for k in ("theta0", "B1"):
+            return get("rotor_speed", "omega")[0]
+        return float(self.aircraft.rotor.omega) if self.aircraft is not None else math.nan
+
+    def _controls(self, t, S) -> dict:
+        """theta0 and B1 where the vehicle reports them (the replay's controls stream exists when QSAM_TH0 is
+        logged), else None."""
+        out = {"theta0": None, "B1": None}
+        if "nvf:theta0" in S:
+            for k in out:
                 s = S.get(f"nvf:{k}")
-                controls[k] = s.at("value", t, tmo["controls"], False, align, True)[0] if s is not None else nan
-        if "position_ned" in S:
-            position = tuple(get("position_ned", k)[0] for k in ("n", "e", "d"))
-        else:
-            position = (nan, nan, nan)
-        heading = psi if math.isfinite(psi) else 0.0
-        roll = phi if math.isfinite(phi) else 0.0
-        if vel is not None:
-            tn, te = vn - wn, ve - we
-            trk = math.atan2(te, tn) if math.isfinite(tn) and math.isfinite(te) else nan
-            track = heading if not math.isfinite(trk) or math.hypot(tn, te) < 1.0 else trk
-        else:
-            track = heading
-        vals = {"theta": theta, "q": q, "u": u, "w": w, "fx": fx, "fz": fz}
-        bad = tuple(k for k in REQUIRED if stale[k] or not math.isfinite(vals[k]))
-        inputs = {"rho": rho, "u": u, "w": w, "q": q, "fx": fx, "fz": fz, "theta": theta, "omega": omega,
-                  "theta0": controls.get("theta0"), "B1": controls.get("B1"), "heading": heading, "roll": roll,
-                  "track": track, "position": position,
-                  # the rotor's velocity through the air, NED, sideslip included (the replay's, service/pipeline.py)
-                  "air_velocity": (vn - wn, ve - we, vd - wd) if vel is not None else None}
-        if vel is not None:
-            airspeed = math.sqrt((vn - wn) ** 2 + (ve - we) ** 2 + (vd - wd) ** 2)
-            flight_path = math.atan2(-(vd - wd), math.hypot(vn - wn, ve - we))
-        else:
-            airspeed = flight_path = nan
-        extra = {"airspeed": airspeed, "flight_path": flight_path, "phi": phi, "psi": psi}
-        return LiveSample(t, bool(bad), inputs, extra, bad)
+                out[k] = s.at("value", t, self.tmo["controls"], False, self.align, True)[0] if s is not None \
+                    else math.nan
+        return out
 
     def _density(self, get, S):
         if "pressure" in S and S["pressure"].has("pressure"):
@@ -626,6 +642,16 @@ class LiveState:
             h = 0.0 if self.origin_altitude is None else self.origin_altitude
         hc = min(max(h if math.isfinite(h) else 0.0, -500.0), H_MAX)
         return float(isa(hc).density)
+
+
+def _track(air, heading):
+    """The air-relative flight path's direction from north [rad]; the heading below 1 m/s or where unknown."""
+    vel, vn, ve, _vd, wn, we, _wd, _ = air
+    if not vel:
+        return heading
+    tn, te = vn - wn, ve - we
+    trk = math.atan2(te, tn) if math.isfinite(tn) and math.isfinite(te) else math.nan
+    return heading if not math.isfinite(trk) or math.hypot(tn, te) < 1.0 else trk
 
 
 def _body_from_ned(phi, theta, psi, xn, xe, xd):

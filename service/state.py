@@ -295,161 +295,197 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
     """
     if align not in ALIGNS:
         raise ValueError(f"align: {align!r}; expected one of {ALIGNS}")
-    causal = align != "interpolate"
     tmo = dict(TIMEOUTS, **(timeouts or {}))
     grid, seg, rate, base = _grid(log, rate_hz, max_rate_hz)
-    S = _Sampler(log, grid, tmo, align, base)
-    n = len(grid)
-    F: dict[str, StateField] = {}
-    nan = np.full(n, np.nan)
-    allstale = np.ones(n, bool)
+    b = _Builder(log, grid, seg, tmo, align, base)
+    b.attitude()
+    b.pitch_rate()
+    b.ground_velocity()
+    b.wind()
+    b.air_velocity()
+    b.specific_force()
+    _air_data(b.S, b.F, b.put, grid, seg, origin_altitude_m, b.n)
+    b.rotor_speed(aircraft)
+    b.positions_and_controls()
+    return State(grid, seg, rate, b.F, log.path)
 
-    def put(name, values, source, origin, stale):
-        F[name] = StateField(np.asarray(values, float), source, origin, np.asarray(stale, bool))
 
-    # attitude
-    if S.has("attitude"):
-        src = S.name("attitude")
-        for k, f in (("phi", "roll"), ("theta", "pitch"), ("psi", "yaw")):
-            v, st = S.get("attitude", f, angle=True)
-            put(k, v, "measured", f"{src} {f}", st)
-    else:
-        for k in ("phi", "theta", "psi"):
-            put(k, nan, "missing", "no attitude in the log", allstale)
-    phi, theta, psi = F["phi"].values, F["theta"].values, F["psi"].values
-    att_stale = F["theta"].stale | F["phi"].stale | F["psi"].stale
+class _Builder:
+    """The fields of :func:`build_state`, one group of inputs per method, in the order they depend on each other
+    (the air velocity needs the attitude, the ground velocity and the wind; the derived specific force the
+    air velocity's sources)."""
 
-    # pitch rate
-    if S.has("attitude", "q"):
-        v, st = S.get("attitude", "q")
-        put("q", v, "measured", f"{S.name('attitude')} body pitch rate", st)
-    elif S.has("gyro", "q"):
-        v, st = S.get("gyro", "q")
-        put("q", v, "measured", f"{S.name('gyro')} gyro y", st)
-    elif S.has("attitude"):
-        a = log.streams["attitude"]
-        th, ps, ph = np.asarray(a["pitch"], float), np.unwrap(np.asarray(a["yaw"], float)), np.asarray(a["roll"], float)
-        if len(a) > 2:
-            if causal:  # backward differences: at each attitude sample, from the one before
-                dth, dps = (np.concatenate([[np.nan], np.diff(x) / np.diff(a.t)]) for x in (th, ps))
+    def __init__(self, log, grid, seg, tmo, align, base):
+        self.log, self.grid, self.seg, self.tmo, self.align, self.base = log, grid, seg, tmo, align, base
+        self.causal = align != "interpolate"
+        self.S = _Sampler(log, grid, tmo, align, base)
+        self.n = n = len(grid)
+        self.F: dict[str, StateField] = {}
+        self.nan = np.full(n, np.nan)
+        self.allstale = np.ones(n, bool)
+
+    def put(self, name, values, source, origin, stale):
+        self.F[name] = StateField(np.asarray(values, float), source, origin, np.asarray(stale, bool))
+
+    def attitude(self):
+        S, put = self.S, self.put
+        if S.has("attitude"):
+            src = S.name("attitude")
+            for k, f in (("phi", "roll"), ("theta", "pitch"), ("psi", "yaw")):
+                v, st = S.get("attitude", f, angle=True)
+                put(k, v, "measured", f"{src} {f}", st)
+        else:
+            for k in ("phi", "theta", "psi"):
+                put(k, self.nan, "missing", "no attitude in the log", self.allstale)
+
+    @property
+    def _euler(self):
+        F = self.F
+        return F["phi"].values, F["theta"].values, F["psi"].values
+
+    @property
+    def _att_stale(self):
+        F = self.F
+        return F["theta"].stale | F["phi"].stale | F["psi"].stale
+
+    def pitch_rate(self):
+        S, put = self.S, self.put
+        if S.has("attitude", "q"):
+            v, st = S.get("attitude", "q")
+            put("q", v, "measured", f"{S.name('attitude')} body pitch rate", st)
+        elif S.has("gyro", "q"):
+            v, st = S.get("gyro", "q")
+            put("q", v, "measured", f"{S.name('gyro')} gyro y", st)
+        elif S.has("attitude"):
+            a = self.log.streams["attitude"]
+            th, ps = np.asarray(a["pitch"], float), np.unwrap(np.asarray(a["yaw"], float))
+            ph = np.asarray(a["roll"], float)
+            if len(a) > 2:
+                if self.causal:  # backward differences: at each attitude sample, from the one before
+                    dth, dps = (np.concatenate([[np.nan], np.diff(x) / np.diff(a.t)]) for x in (th, ps))
+                else:
+                    dth, dps = np.gradient(th, a.t), np.gradient(ps, a.t)
+                qn = np.cos(ph) * dth + np.sin(ph) * np.cos(th) * dps
+                v, st = _resample(a.t, qn, self.grid, self.tmo["attitude"], align=self.align,
+                                  strict=self.base != "attitude")
+                put("q", v, "derived", f"{a.source} attitude differentiated: q = cos(phi) dtheta/dt + sin(phi) "
+                    "cos(theta) dpsi/dt", st)
             else:
-                dth, dps = np.gradient(th, a.t), np.gradient(ps, a.t)
-            qn = np.cos(ph) * dth + np.sin(ph) * np.cos(th) * dps
-            v, st = _resample(a.t, qn, grid, tmo["attitude"], align=align, strict=base != "attitude")
-            put("q", v, "derived", f"{a.source} attitude differentiated: q = cos(phi) dtheta/dt + sin(phi) "
-                "cos(theta) dpsi/dt", st)
+                put("q", self.nan, "missing", "attitude too short to differentiate", self.allstale)
         else:
-            put("q", nan, "missing", "attitude too short to differentiate", allstale)
-    else:
-        put("q", nan, "missing", "no attitude rate, gyro or attitude in the log", allstale)
+            put("q", self.nan, "missing", "no attitude rate, gyro or attitude in the log", self.allstale)
 
-    # ground velocity
-    if S.has("velocity_ned"):
-        src = S.name("velocity_ned")
-        for k in ("vn", "ve"):
-            v, st = S.get("velocity_ned", k)
-            put(k, v, "measured" if np.isfinite(v).any() else "missing", f"{src} {k}", st)
-        if S.has("velocity_ned", "vd"):
-            v, st = S.get("velocity_ned", "vd")
-            put("vd", v, "measured", f"{src} vd", st)
-    else:
-        for k in ("vn", "ve"):
-            put(k, nan, "missing", "no ground velocity in the log", allstale)
-    if "vd" not in F:
-        if S.has("climb", "climb"):
-            v, st = S.get("climb", "climb")
-            put("vd", -v, "measured", f"{S.name('climb')} climb rate (vd = -climb)", st)
-        elif S.has("global_position", "alt"):
-            v, st = S.get("global_position", "alt")
-            put("vd", -_gradient(grid, seg, v, causal), "derived",
-                f"{S.name('global_position')} altitude differentiated", st)
+    def ground_velocity(self):
+        S, F, put = self.S, self.F, self.put
+        if S.has("velocity_ned"):
+            src = S.name("velocity_ned")
+            for k in ("vn", "ve"):
+                v, st = S.get("velocity_ned", k)
+                put(k, v, "measured" if np.isfinite(v).any() else "missing", f"{src} {k}", st)
+            if S.has("velocity_ned", "vd"):
+                v, st = S.get("velocity_ned", "vd")
+                put("vd", v, "measured", f"{src} vd", st)
         else:
-            put("vd", nan, "missing", "no vertical speed in the log", allstale)
-
-    # wind
-    if S.has("wind"):
-        src = S.name("wind")
-        for k in ("wn", "we", "wd"):
-            v, st = S.get("wind", k)
-            v = np.where(np.isfinite(v), v, 0.0)
-            put(k, v, "measured", f"{src} wind estimate", st)
-    else:
-        for k in ("wn", "we", "wd"):
-            put(k, np.zeros(n), "default", "no wind estimate in the log: calm air assumed", np.zeros(n, bool))
-
-    # air velocity in body axes, airspeed, flight path
-    vel = [F[k] for k in ("vn", "ve", "vd")]
-    wind = [F[k] for k in ("wn", "we", "wd")]
-    air = [a.values - b.values for a, b in zip(vel, wind, strict=True)]
-    st_air = vel[0].stale | vel[1].stale | vel[2].stale | wind[0].stale
-    ok_air = all(f.source != "missing" for f in vel)
-    if ok_air and F["theta"].source != "missing":
-        ub, vb, wb = _body_from_ned(phi, theta, psi, *air)
-        wtxt = "minus the wind" if wind[0].source == "measured" else "(calm air assumed)"
-        origin = f"ground velocity ({vel[0].origin.split()[0]}) {wtxt}, rotated into body axes by the attitude"
-        for k, v in (("u", ub), ("v", vb), ("w", wb)):
-            put(k, v, "derived", origin, st_air | att_stale)
-    else:
-        for k in ("u", "v", "w"):
-            put(k, nan, "missing", "needs the ground velocity and the attitude", allstale)
-    if ok_air:
-        put("airspeed", np.sqrt(air[0] ** 2 + air[1] ** 2 + air[2] ** 2), "derived",
-            "|ground velocity - wind|", st_air)
-        put("flight_path", np.arctan2(-air[2], np.hypot(air[0], air[1])), "derived",
-            "atan2(-vd_air, horizontal air speed)", st_air)
-    else:
-        if S.has("airspeed", "airspeed"):
-            v, st = S.get("airspeed", "airspeed")
-            put("airspeed", v, "measured", f"{S.name('airspeed')} airspeed", st)
-        else:
-            put("airspeed", nan, "missing", "no ground velocity and no airspeed in the log", allstale)
-        put("flight_path", nan, "missing", "needs the ground velocity", allstale)
-
-    # specific force
-    if S.has("accel"):
-        src = S.name("accel")
-        for k, f in (("fx", "ax"), ("fy", "ay"), ("fz", "az")):
-            v, st = S.get("accel", f)
-            put(k, v, "measured", f"{src} accelerometer {f[1]}", st)
-    elif ok_air and F["theta"].source != "missing":
-        an = [_gradient(grid, seg, f.values, causal) for f in vel]
-        fb = _body_from_ned(phi, theta, psi, an[0], an[1], an[2] - G0)
-        st = vel[0].stale | vel[1].stale | vel[2].stale | att_stale
-        for k, v in zip(("fx", "fy", "fz"), fb, strict=True):
-            put(k, v, "derived", "ground velocity differentiated, minus gravity, in body axes", st)
-    else:
-        for k in ("fx", "fy", "fz"):
-            put(k, nan, "missing", "no accelerometer, and no velocity and attitude to derive it from", allstale)
-
-    _air_data(S, F, put, grid, seg, origin_altitude_m, n)
-
-    # rotor speed
-    if S.has("rotor_speed"):
-        v, st = S.get("rotor_speed", "omega")
-        put("omega", v, "measured", f"{S.name('rotor_speed')} rotor speed", st)
-    elif aircraft is not None:
-        put("omega", np.full(n, float(aircraft.rotor.omega)), "default", "the aircraft's nominal rotor speed",
-            np.zeros(n, bool))
-    else:
-        put("omega", nan, "missing", "no RPM in the log and no aircraft given", allstale)
-
-    # positions
-    for stream, keys in (("position_ned", ("n", "e", "d")), ("global_position", ("lat", "lon", "alt"))):
-        for k in keys:
-            if S.has(stream, k):
-                v, st = S.get(stream, k, angle=k == "lon")
-                put(k, v, "measured", f"{S.name(stream)} {k}", st)
+            for k in ("vn", "ve"):
+                put(k, self.nan, "missing", "no ground velocity in the log", self.allstale)
+        if "vd" not in F:
+            if S.has("climb", "climb"):
+                v, st = S.get("climb", "climb")
+                put("vd", -v, "measured", f"{S.name('climb')} climb rate (vd = -climb)", st)
+            elif S.has("global_position", "alt"):
+                v, st = S.get("global_position", "alt")
+                put("vd", -_gradient(self.grid, self.seg, v, self.causal), "derived",
+                    f"{S.name('global_position')} altitude differentiated", st)
             else:
-                put(k, nan, "missing", f"no {stream.replace('_', ' ')} in the log", allstale)
+                put("vd", self.nan, "missing", "no vertical speed in the log", self.allstale)
 
-    # blade controls
-    for k in ("theta0", "A1", "B1"):
-        if S.has("controls", k):
-            v, st = S.get("controls", k)
-            put(k, v, "measured", f"{S.name('controls')} {k}", st)
+    def wind(self):
+        S, put, n = self.S, self.put, self.n
+        if S.has("wind"):
+            src = S.name("wind")
+            for k in ("wn", "we", "wd"):
+                v, st = S.get("wind", k)
+                v = np.where(np.isfinite(v), v, 0.0)
+                put(k, v, "measured", f"{src} wind estimate", st)
         else:
-            put(k, nan, "missing", "the log does not record the blade controls", allstale)
-    return State(grid, seg, rate, F, log.path)
+            for k in ("wn", "we", "wd"):
+                put(k, np.zeros(n), "default", "no wind estimate in the log: calm air assumed", np.zeros(n, bool))
+
+    def air_velocity(self):
+        """Air velocity in body axes, airspeed, flight path."""
+        S, F, put = self.S, self.F, self.put
+        vel = [F[k] for k in ("vn", "ve", "vd")]
+        wind = [F[k] for k in ("wn", "we", "wd")]
+        air = [a.values - b.values for a, b in zip(vel, wind, strict=True)]
+        st_air = vel[0].stale | vel[1].stale | vel[2].stale | wind[0].stale
+        self.ok_air = ok_air = all(f.source != "missing" for f in vel)
+        if ok_air and F["theta"].source != "missing":
+            ub, vb, wb = _body_from_ned(*self._euler, *air)
+            wtxt = "minus the wind" if wind[0].source == "measured" else "(calm air assumed)"
+            origin = f"ground velocity ({vel[0].origin.split()[0]}) {wtxt}, rotated into body axes by the attitude"
+            for k, v in (("u", ub), ("v", vb), ("w", wb)):
+                put(k, v, "derived", origin, st_air | self._att_stale)
+        else:
+            for k in ("u", "v", "w"):
+                put(k, self.nan, "missing", "needs the ground velocity and the attitude", self.allstale)
+        if ok_air:
+            put("airspeed", np.sqrt(air[0] ** 2 + air[1] ** 2 + air[2] ** 2), "derived",
+                "|ground velocity - wind|", st_air)
+            put("flight_path", np.arctan2(-air[2], np.hypot(air[0], air[1])), "derived",
+                "atan2(-vd_air, horizontal air speed)", st_air)
+        else:
+            if S.has("airspeed", "airspeed"):
+                v, st = S.get("airspeed", "airspeed")
+                put("airspeed", v, "measured", f"{S.name('airspeed')} airspeed", st)
+            else:
+                put("airspeed", self.nan, "missing", "no ground velocity and no airspeed in the log", self.allstale)
+            put("flight_path", self.nan, "missing", "needs the ground velocity", self.allstale)
+
+    def specific_force(self):
+        S, F, put = self.S, self.F, self.put
+        if S.has("accel"):
+            src = S.name("accel")
+            for k, f in (("fx", "ax"), ("fy", "ay"), ("fz", "az")):
+                v, st = S.get("accel", f)
+                put(k, v, "measured", f"{src} accelerometer {f[1]}", st)
+        elif self.ok_air and F["theta"].source != "missing":
+            vel = [F[k] for k in ("vn", "ve", "vd")]
+            an = [_gradient(self.grid, self.seg, f.values, self.causal) for f in vel]
+            fb = _body_from_ned(*self._euler, an[0], an[1], an[2] - G0)
+            st = vel[0].stale | vel[1].stale | vel[2].stale | self._att_stale
+            for k, v in zip(("fx", "fy", "fz"), fb, strict=True):
+                put(k, v, "derived", "ground velocity differentiated, minus gravity, in body axes", st)
+        else:
+            for k in ("fx", "fy", "fz"):
+                put(k, self.nan, "missing", "no accelerometer, and no velocity and attitude to derive it from",
+                    self.allstale)
+
+    def rotor_speed(self, aircraft):
+        S, put, n = self.S, self.put, self.n
+        if S.has("rotor_speed"):
+            v, st = S.get("rotor_speed", "omega")
+            put("omega", v, "measured", f"{S.name('rotor_speed')} rotor speed", st)
+        elif aircraft is not None:
+            put("omega", np.full(n, float(aircraft.rotor.omega)), "default", "the aircraft's nominal rotor speed",
+                np.zeros(n, bool))
+        else:
+            put("omega", self.nan, "missing", "no RPM in the log and no aircraft given", self.allstale)
+
+    def positions_and_controls(self):
+        S, put = self.S, self.put
+        for stream, keys in (("position_ned", ("n", "e", "d")), ("global_position", ("lat", "lon", "alt"))):
+            for k in keys:
+                if S.has(stream, k):
+                    v, st = S.get(stream, k, angle=k == "lon")
+                    put(k, v, "measured", f"{S.name(stream)} {k}", st)
+                else:
+                    put(k, self.nan, "missing", f"no {stream.replace('_', ' ')} in the log", self.allstale)
+        for k in ("theta0", "A1", "B1"):  # blade controls
+            if S.has("controls", k):
+                v, st = S.get("controls", k)
+                put(k, v, "measured", f"{S.name('controls')} {k}", st)
+            else:
+                put(k, self.nan, "missing", "the log does not record the blade controls", self.allstale)
 
 
 def _air_data(S, F, put, grid, seg, origin_altitude_m, n):

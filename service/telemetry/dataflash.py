@@ -95,6 +95,9 @@ def _cstr(b: bytes) -> str:
     return b.split(b"\x00", 1)[0].decode("ascii", errors="replace")
 
 
+# parse_bin is one function of about 110 lines on purpose: one pass over the bytes frames each record (by its FMT
+# length or its letters), decodes it and counts its damage, with the formats, offsets and counters it carries
+# shared by every step of that pass; split, that state would become a class passed between the parts.
 def parse_bin(data: bytes, counters: Counters, notes: list[str] | None = None):
     """Records of a binary dataflash log: ``{name: (seq, columns)}`` and the number of records.
 

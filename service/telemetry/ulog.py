@@ -704,6 +704,9 @@ def quaternion_to_euler(q0, q1, q2, q3):
     return roll, pitch, yaw
 
 
+# read_ulog is one function of about 105 lines on purpose: after the parse and its damage report it is a table
+# of PX4 topics, one short block per topic converting it to the streams of service.telemetry._common (units,
+# frames, validity flags), sharing the parsed topics and the counters; read top to bottom like a table.
 def read_ulog(path, data: bytes) -> TelemetryLog:
     """Read a PX4 ULog (module docstring); ``data`` is the file's content."""
     ULog = _pyulog()
