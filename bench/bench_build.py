@@ -42,6 +42,7 @@ def main() -> None:
 
     import tablegen.build as tb
     import tablegen.point as tp
+    import tablegen.work as tw  # the work units (compute_unit) live here
     from tablegen.aircraft import DEFAULT_AIRCRAFT, load_aircraft
 
     load0 = os.getloadavg()[0]
@@ -73,13 +74,13 @@ def main() -> None:
         (tp, "tpp_condition", "rotor state"), (tp, "rotor_from_condition", "rotor state"),
         (tp, "condition_loads", "wake and loads"), (tp, "bvi_acoustic_loads", "wake and loads"),
         (tp, "wake_report", "wake and loads"), (tp, "rotor_noise", "acoustics"),
-        (tp, "_amplitudes", "acoustics"), (tp, "_levels", "acoustics"), (tb, "tpp_condition", "rotor state"),
+        (tp, "_amplitudes", "acoustics"), (tp, "_levels", "acoustics"), (tw, "tpp_condition", "rotor state"),
     ]  # fmt: skip
     saved = [(mod, name, getattr(mod, name)) for mod, name, _ in patches]
-    saved.append((tb, "thickness_field", tb.thickness_field))
+    saved.append((tw, "thickness_field", tw.thickness_field))
     for mod, name, stage in patches:
         setattr(mod, name, timed(stage, getattr(mod, name)))
-    tb.thickness_field = timed("thickness (per column)", tb.thickness_field, thickness=True)
+    tw.thickness_field = timed("thickness (per column)", tw.thickness_field, thickness=True)
     small = tp.PointSettings(sphere_step_deg=30.0)
     tb.compute_unit(tb.Unit(0, 0, 0.2, 0.0, (quick.ct[1],), ac, small, quick.density, quick.speed_of_sound))  # JIT
     times.clear()

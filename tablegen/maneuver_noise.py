@@ -57,11 +57,10 @@ revolution (:func:`tablegen.acoustics.metrics.noise_metrics`: OASPL, BPF harmoni
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
-from multiprocessing import get_context
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -73,6 +72,7 @@ from tablegen.acoustics.observers import Observers
 from tablegen.errors import ConfigError, InputRangeError
 from tablegen.maneuver import _check_keys, _show, _string, _table, read_toml
 from tablegen.point import SOURCES, canonical_sources
+from tablegen.pool import process_pool
 from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 from tablegen.wake.loads import WakeOptions, bvi_acoustic_loads
 from tablegen.wake.maneuver import body_to_tpp, maneuver_blade_loads
@@ -622,15 +622,11 @@ class _Context:
 _CTX: _Context | None = None
 
 
-def _init_worker(ctx):
+def _set_context(ctx):
+    """The context of the blocks this process radiates (a worker's initializer; one numba thread in each worker
+    is tablegen.pool's)."""
     global _CTX
     _CTX = ctx
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except Exception:  # pragma: no cover - numba optional
-        pass
 
 
 def _run_block(job):
@@ -741,13 +737,33 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
         raise InputRangeError("microphones: none given; expected at least one")
     c = float(s.speed_of_sound)
     tr = trajectory
-    rr = tr.aircraft.rotor.radius
-    nb = tr.aircraft.rotor.n_blades
-    period = tr.period
-    dt = period / s.n_t
+    dt = tr.period / s.n_t
     pos = _observer_set(mics, s.ground)
-    n_mic, n_obs = len(mics), pos.shape[0]
-    # closest approach of the hub (the kernel needs observers outside the rotor; 2 R for a margin)
+    _check_distances(tr, pos, mics)
+    wall0 = time.perf_counter()
+    blades = {src: _blade_geometry(tr, s.n_span_thickness if src == "thickness" else s.n_span_loads)
+              for src in s.sources}
+    tau_b, j_b = _record_blocks(tr, s, pos, len(mics), dt, c)
+    j0 = j_b[:, 0]
+    rec = {src: [np.zeros(j_b[o, -1] - j0[o]) for o in range(pos.shape[0])] for src in s.sources}
+    cpu_s, wall_s = {}, {}
+    results = _radiate_blocks(_Context(tr, s, pos, blades, None, dt), tau_b, j_b, cpu_s, wall_s)
+    for src, jl, parts in results:
+        for o in range(pos.shape[0]):
+            a = jl[o] - j0[o]
+            rec[src][o][a : a + parts[o].size] += parts[o]
+    wall_s["total"] = time.perf_counter() - wall0
+    cpu2, wall2 = time.process_time(), time.perf_counter()
+    pressure, start, metrics = _microphone_records(tr, s, mics, rec, j0, dt, c)
+    cpu_s["metrics"] = time.process_time() - cpu2
+    wall_s["metrics"] = time.perf_counter() - wall2
+    return ManeuverNoise(mics, dt, start, pressure, metrics, tr, s, cpu_s, wall_s)
+
+
+def _check_distances(tr: Trajectory, pos, mics) -> None:
+    """Refuse a microphone (or its image) within 2 R of the hub's path (the kernel needs observers outside the
+    rotor; 2 R for a margin) or farther than :data:`MAX_MICROPHONE_DISTANCE_M` at its closest."""
+    rr, period, n_mic = tr.aircraft.rotor.radius, tr.period, len(mics)
     tt = np.linspace(0.0, tr.t_end, max(200, int(tr.t_end / period * 8)))
     dmin = np.linalg.norm(pos[:, None, :] - tr.hub(tt)[None], axis=-1).min(axis=1)
     if np.any(dmin <= 2.0 * rr):
@@ -758,10 +774,14 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
         o = int(np.argmax(dmin))
         raise InputRangeError(f"microphone {mics[o % n_mic].name}: {dmin[o]:.6g} m from the flight path at its "
                               f"closest; expected within {MAX_MICROPHONE_DISTANCE_M:g} m")
-    wall0 = time.perf_counter()
-    blades = {src: _blade_geometry(tr, s.n_span_thickness if src == "thickness" else s.n_span_loads)
-              for src in s.sources}
-    # observer records: the hub's receptions of the first and last usable source times
+
+
+def _record_blocks(tr: Trajectory, s: ManeuverNoiseSettings, pos, n_mic: int, dt: float, c: float):
+    """The source-time blocks ``tau_b`` (n_blk + 1,) and the observer-time sample of each block edge at each
+    observer ``j_b`` (n_obs, n_blk + 1): the hub's receptions of the first and last usable source times.
+    Bounded before any record is allocated: the records, and the microphones' pressure on one common time grid
+    (the pressure CSV of tablegen maneuver-noise)."""
+    rr, period = tr.aircraft.rotor.radius, tr.period
     pad_t = 2.5 * rr / c + 8 * period / min(s.n_tau_thickness, s.n_tau_loading, s.n_tau_bvi)
     tau_first, tau_last = pad_t, tr.t_end - pad_t
     if tau_last - tau_first < period:
@@ -773,40 +793,47 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
     j_b = np.ceil(t_hb / dt - 1e-9).astype(np.int64)
     j_b[:, -1] = np.floor(t_hb[:, -1] / dt).astype(np.int64)
     j0 = j_b[:, 0]
-    # bounded before any record is allocated: the records, and the microphones' pressure on one common time grid
-    # (the pressure CSV of tablegen maneuver-noise)
     n_rec = int((j_b[:, -1] - j0).sum()) * len(s.sources)
     n_grid = int(j_b[:n_mic, -1].max() - j0[:n_mic].min()) * n_mic * (len(s.sources) + 1)
     if max(n_rec, n_grid) > MAX_RECORD_SAMPLES:
-        raise InputRangeError(f"microphones: {max(n_rec, n_grid):.4g} pressure samples ({n_obs} records of "
+        raise InputRangeError(f"microphones: {max(n_rec, n_grid):.4g} pressure samples ({pos.shape[0]} records of "
                               f"{len(s.sources)} sources at {s.n_t} samples per revolution, over "
                               f"{(j_b[:, -1].max() - j0.min()) * dt:.4g} s of observer time); expected at most "
                               f"{MAX_RECORD_SAMPLES:.0e}: fewer samples per revolution, a shorter manoeuvre or "
                               "microphones closer together")
-    rec = {src: [np.zeros(j_b[o, -1] - j0[o]) for o in range(n_obs)] for src in s.sources}
+    return tau_b, j_b
 
-    def jobs_of(src):
-        n_tau = {"thickness": s.n_tau_thickness, "loading": s.n_tau_loading, "bvi": s.n_tau_bvi}[src]
-        dtau = period / n_tau
-        pad = _pad_samples(tr, n_tau, c)
-        k_min, k_max = 2, math.floor(tr.t_end / dtau) - 2
-        out = []
-        for b in range(n_blk):
-            k_lo = max(k_min, math.floor(tau_b[b] / dtau) - pad)
-            k_hi = min(k_max, math.ceil(tau_b[b + 1] / dtau) + pad)
-            out.append((src, k_lo, k_hi, j_b[:, b].copy(), j_b[:, b + 1].copy()))
-        return out
 
-    cpu_s, wall_s = {}, {}
-    results = []
-    ctx = _Context(tr, s, pos, blades, None, dt)
-    pool = None
+def _block_jobs(tr: Trajectory, s: ManeuverNoiseSettings, src: str, tau_b, j_b, c: float) -> list:
+    """The radiation jobs of one source: ``(source, k_lo, k_hi, j_lo, j_hi)`` per block, with the source samples
+    of margin around it (:func:`_pad_samples`)."""
+    n_tau = {"thickness": s.n_tau_thickness, "loading": s.n_tau_loading, "bvi": s.n_tau_bvi}[src]
+    dtau = tr.period / n_tau
+    pad = _pad_samples(tr, n_tau, c)
+    k_min, k_max = 2, math.floor(tr.t_end / dtau) - 2
+    out = []
+    for b in range(tau_b.size - 1):
+        k_lo = max(k_min, math.floor(tau_b[b] / dtau) - pad)
+        k_hi = min(k_max, math.ceil(tau_b[b + 1] / dtau) + pad)
+        out.append((src, k_lo, k_hi, j_b[:, b].copy(), j_b[:, b + 1].copy()))
+    return out
+
+
+def _radiate_blocks(ctx: _Context, tau_b, j_b, cpu_s: dict, wall_s: dict) -> list:
+    """Every block of every source radiated, in ``settings.workers`` processes (tablegen.pool, which cancels
+    the queued jobs when anything fails) or in this one; the bvi loads computed here meanwhile. Returns the
+    blocks' ``(source, index starts, pressures)``; adds the stages' CPU and wall times to ``cpu_s``, ``wall_s``."""
+    import time
+
+    tr, s = ctx.trajectory, ctx.settings
+    c = float(s.speed_of_sound)
     ru0 = _children_cpu()
-    if s.workers > 1:  # the pool starts first: the workers radiate thickness and loading meanwhile
-        pool = ProcessPoolExecutor(max_workers=int(s.workers), mp_context=get_context("spawn"),
-                                   initializer=_init_worker, initargs=(ctx,))
-    try:
-        lf_jobs = [j for src in s.sources if src != "bvi" for j in jobs_of(src)]
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if s.workers > 1:  # the pool starts first: the workers radiate thickness and loading meanwhile
+            # thread_environment=False: this process compiles numba kernels (the bvi loads) while the pool runs
+            pool = stack.enter_context(process_pool(int(s.workers), _set_context, (ctx,), thread_environment=False))
+        lf_jobs = [j for src in s.sources if src != "bvi" for j in _block_jobs(tr, s, src, tau_b, j_b, c)]
         futures = [pool.submit(_timed_block, j) for j in lf_jobs] if pool is not None else []
         if "bvi" in s.sources:
             cb, wb = time.process_time(), time.perf_counter()
@@ -816,38 +843,29 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
                 bvi = bvi_history(tr, s.n_span_loads, s, executor=pool)
             cpu_s["bvi_loads"] = time.process_time() - cb
             wall_s["bvi_loads"] = time.perf_counter() - wb
-            ctx = _Context(tr, s, pos, blades, bvi, dt)
+            ctx = replace(ctx, bvi=bvi)
+        bvi_jobs = _block_jobs(tr, s, "bvi", tau_b, j_b, c) if "bvi" in s.sources else []
         cpu1, wall1 = time.process_time(), time.perf_counter()
         if pool is not None:
-            if "bvi" in s.sources:
-                dtau = period / s.n_tau_bvi
-                for j in jobs_of("bvi"):  # each job carries only its own part of the bvi loads
-                    part = replace(ctx, bvi=bvi.window((j[1] - 3) * dtau, (j[2] + 3) * dtau))
-                    futures.append(pool.submit(_timed_ctx_block, part, j))
+            dtau = tr.period / s.n_tau_bvi
+            for j in bvi_jobs:  # each job carries only its own part of the bvi loads
+                part = replace(ctx, bvi=ctx.bvi.window((j[1] - 3) * dtau, (j[2] + 3) * dtau))
+                futures.append(pool.submit(_timed_ctx_block, part, j))
             results = [f.result()[0] for f in futures]
         else:
-            _init_worker_local(ctx)
-            results = [_run_block(j) for j in lf_jobs + (jobs_of("bvi") if "bvi" in s.sources else [])]
-    except BaseException:
-        if pool is not None:  # the queued radiation jobs are not waited for
-            pool.shutdown(cancel_futures=True)
-            pool = None
-        raise
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    worker_cpu = _children_cpu() - ru0  # all the workers' CPU (start-up, Biot-Savart, radiation)
-    for src, jl, parts in results:
-        for o in range(n_obs):
-            a = jl[o] - j0[o]
-            rec[src][o][a : a + parts[o].size] += parts[o]
+            _set_context(ctx)
+            results = [_run_block(j) for j in lf_jobs + bvi_jobs]
     cpu_s["radiation"] = time.process_time() - cpu1
-    cpu_s["worker_processes"] = worker_cpu
+    cpu_s["worker_processes"] = _children_cpu() - ru0  # all the workers' CPU (start-up, Biot-Savart, radiation)
     wall_s["radiation"] = time.perf_counter() - wall1
-    wall_s["total"] = time.perf_counter() - wall0
-    # sum the image into each microphone on their common range
+    return results
+
+
+def _microphone_records(tr: Trajectory, s: ManeuverNoiseSettings, mics, rec: dict, j0, dt: float, c: float):
+    """Each microphone's pressure per source with its ground image summed in on their common range, its first
+    sample and its per-revolution metrics: ``(pressure, start, metrics)`` keyed by microphone name."""
+    n_mic, nb = len(mics), tr.aircraft.rotor.n_blades
     pressure, start, metrics = {}, {}, {}
-    cpu2, wall2 = time.process_time(), time.perf_counter()
     for i, m in enumerate(mics):
         lo = j0[i]
         hi = j0[i] + rec[s.sources[0]][i].size
@@ -867,9 +885,7 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
         records = dict(pm)
         records["total"] = sum(pm.values())
         metrics[m.name] = _revolution_metrics(tr, m.position, t_rec, records, nb, s.n_t, c)
-    cpu_s["metrics"] = time.process_time() - cpu2
-    wall_s["metrics"] = time.perf_counter() - wall2
-    return ManeuverNoise(mics, dt, start, pressure, metrics, tr, s, cpu_s, wall_s)
+    return pressure, start, metrics
 
 
 def _children_cpu() -> float:
@@ -878,11 +894,6 @@ def _children_cpu() -> float:
 
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     return ru.ru_utime + ru.ru_stime
-
-
-def _init_worker_local(ctx):
-    global _CTX
-    _CTX = ctx
 
 
 def _timed_block(job):
@@ -895,8 +906,7 @@ def _timed_block(job):
 
 def _timed_ctx_block(ctx, job):
     """A block with its own context (the bvi loads are known only after the pool started)."""
-    global _CTX
-    _CTX = ctx
+    _set_context(ctx)
     return _timed_block(job)
 
 
