@@ -32,6 +32,7 @@ import os
 
 import numpy as np
 
+from qsam_contract import CONTROL_NAMES
 from tablegen.atmosphere import G0, isa
 
 RATES_HZ = {"ATTITUDE": 50, "HIGHRES_IMU": 50, "LOCAL_POSITION_NED": 10, "VFR_HUD": 10, "RPM": 10,
@@ -45,7 +46,6 @@ MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 # custom mode enabled | stabilize | armed; MAV_STATE_ACTIVE
 BASE_MODE, SYSTEM_STATUS = 1 | 16 | 128, 4
 HIGHRES_FIELDS = 0b1_1010_0011_1111  # acc xyz, gyro xyz, abs pressure, pressure altitude, temperature
-CONTROL_NAMES = (("QSAM_TH0", "theta0"), ("QSAM_B1", "B1"), ("QSAM_A1", "A1"))
 
 
 def mavlink_dialect():
@@ -167,7 +167,7 @@ def write_simulation_tlog(path, aircraft, rho, sim, *, ground_altitude_m=0.0, is
                 msg = m.heartbeat_encode(MAV_TYPE_HELICOPTER, MAV_AUTOPILOT_ARDUPILOTMEGA, BASE_MODE, 0,
                                          SYSTEM_STATUS)
             else:  # the blade controls
-                for label, key in CONTROL_NAMES:
+                for label, key in CONTROL_NAMES.items():  # the contract's names (qsam_contract)
                     val = float(at(tc, getattr(sim, key)))
                     out.send(EPOCH_AT_BOOT_S + boot, m.named_value_float_encode(ms, label.encode(), val))
                 counts["NAMED_VALUE_FLOAT"] = counts.get("NAMED_VALUE_FLOAT", 0) + len(CONTROL_NAMES)

@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from qsam_contract import METRICS
 from tablegen.commands._common import add_aircraft_args, check_output_dir, check_plot_target, inputs_of
 from tablegen.errors import InputRangeError
 from tablegen.files import distinct
 from tablegen.plotting import pyplot
 
-METRIC_COLUMNS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
+METRIC_COLUMNS = METRICS
 
 
 def register(sub) -> None:

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from qsam_contract import METRICS, SOURCES
 from tablegen.commands._common import (
     add_aircraft_args,
     add_condition_args,
@@ -24,7 +25,6 @@ from tablegen.commands._common import (
 )
 from tablegen.errors import InputRangeError
 
-METRICS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba")
 #: The most --observer options (each one is radiated in full), and with --plot (one panel each).
 MAX_OBSERVERS = 200
 MAX_PLOT_OBSERVERS = 24
@@ -61,8 +61,6 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="plot p'(t) over one revolution per source and observer")
     p.set_defaults(func=run)
 
-
-SOURCES = ("thickness", "loading", "bvi")
 
 
 def parse_sources(text: str) -> list[str]:
