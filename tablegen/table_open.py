@@ -25,7 +25,7 @@ _ANGLE_TOL = 1e-9
 
 #: How long the default table takes to build here (docs/table-format.md, "Building a table"), said where a
 #: table is missing.
-DEFAULT_BUILD_TIME = "about 45 minutes on 2 cores"
+DEFAULT_BUILD_TIME = "about 55 minutes on 2 cores"
 
 
 def _item(key: str) -> str:
