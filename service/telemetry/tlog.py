@@ -119,6 +119,30 @@ def frame_packets(data: bytes, counters: Counters):
         counters.drop("truncated_bytes", n=n - pos)
 
 
+#: The most MAVLink packets a tlog may hold. The reader keeps every decoded packet while it reads (pymavlink's
+#: message objects, about 1.3 kB each: 3.75 GB of memory for a 100 MB tlog of 2.8 million small packets, 37
+#: times the file), so the bound is on packets, counted by the framing before any is decoded: 2,000,000 is
+#: about 2.7 GB, as the replay's 2,000,000 predictions (about 90 MB of tlog; 5.5 h at 100 packets/s).
+MAX_TLOG_PACKETS = 2_000_000
+
+
+def count_packets(data: bytes, stop: int | None = None) -> int:
+    """How many tlog records the framing finds in ``data`` (an upper bound of the packets decoded: a record whose
+    packet then fails to decode counts here), without decoding any; the count ends at ``stop`` if given."""
+    n = 0
+    gen = frame_packets(data, Counters())
+    try:
+        next(gen)
+        while True:
+            n += 1
+            if stop is not None and n >= stop:
+                break
+            gen.send(True)
+    except StopIteration:
+        pass
+    return n
+
+
 def _decode_all(data: bytes, counters: Counters):
     mav = _mavlink()
     parser = mav.MAVLink(None)
@@ -194,6 +218,9 @@ def choose_vehicle(msgs, system_id=None):
 def read_tlog(path, data: bytes, *, system_id=None) -> TelemetryLog:
     """Read a MAVLink telemetry log (module docstring); ``data`` is the file's content."""
     counters = Counters()
+    if count_packets(data, stop=MAX_TLOG_PACKETS + 1) > MAX_TLOG_PACKETS:
+        raise TelemetryError(f"{path}: more than {MAX_TLOG_PACKETS} MAVLink packets, the most a tlog may hold "
+                             f"(each about 1.3 kB of memory while it is read); split the log")
     msgs = _decode_all(data, counters)
     if not msgs:
         raise TelemetryError(f"{path}: no MAVLink packet could be decoded ({len(data)} bytes); expected a MAVLink "
