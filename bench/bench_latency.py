@@ -64,7 +64,7 @@ def bench_config(observers, zport, sphere_rate_hz, daemon) -> str:
     line, predictions on zenoh only), its ``[daemon]`` settings and, unless ``observers == "shipped"``, the two
     directions."""
     cfg = shipped()
-    cfg["table"] = {"path": "unused.h5", "aircraft": "Bell 206B-3"}
+    cfg["table"] = {**cfg["table"], "path": "unused.h5", "aircraft": "Bell 206B-3"}  # the shipped cache and preload
     cfg["output"] = {"sinks": ["zenoh"]}
     cfg["zenoh"] = {"listen": [f"tcp/127.0.0.1:{zport}"], "sphere_rate_hz": sphere_rate_hz, "ring": 65536}
     cfg["mavlink"] = {"stale_after_s": 2.0}

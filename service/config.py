@@ -109,7 +109,7 @@ class ServiceConfig:
     mavlink: MavlinkSettings = field(default_factory=MavlinkSettings)
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)
     health: HealthSettings = field(default_factory=HealthSettings)
-    table_cache_mb: float = 1024.0  # [table] cache_mb: the reader's point cache (qsam run)
+    table_cache_mb: float = 4096.0  # [table] cache_mb: the reader's point cache (qsam run)
     table_preload: bool = True  # [table] preload: fill it at start-up (qsam run)
     busy_poll: bool = False  # [daemon] busy_poll: the work thread polls instead of sleeping (qsam run)
     #: [daemon] cpu_latency_us: the CPU wake-up latency requested from the kernel (service/realtime.py)
@@ -236,7 +236,7 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
             raise ConfigError(f"table.{key}: missing; expected the table file and the aircraft name it was built for")
     table_path = _str("table.path", table["path"], "the HDF5 table file")
     aircraft = _str("table.aircraft", table["aircraft"], "the aircraft name the table must carry")
-    cache_mb = _num("table.cache_mb", table.get("cache_mb", 1024.0), 1.0, 65536.0, "MiB of table points kept in memory")
+    cache_mb = _num("table.cache_mb", table.get("cache_mb", 4096.0), 1.0, 65536.0, "MiB of table points kept in memory")
     preload = _bool("table.preload", table.get("preload", True))
     ac = _table(data, "aircraft")
     mass = _num("aircraft.mass_kg", ac["mass_kg"], 0.5, 50000.0, "the gross mass in kg") if "mass_kg" in ac else None
