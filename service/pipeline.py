@@ -38,8 +38,8 @@ import numpy as np
 
 from qsam_contract import N_HARMONICS
 from service.advisories import AdvisorySettings, AdvisoryState, may_change, remedy, step
-from service.observers import observer_geometry, observer_geometry_one
-from service.predictions import LEVELS, Prediction, Predictions
+from service.observers import GroundObserver, observer_geometry, observer_geometry_one
+from service.predictions import LEVELS, Prediction, Predictions, _fast
 from service.propagation import band_metrics, propagate_harmonics
 from service.qsam import QsamModel, TablePoint, map_sample, map_states
 from service.state import REQUIRED
@@ -100,9 +100,11 @@ class Inputs:
             track=None, position=None, air_velocity=None, stale=False, airspeed=_NAN, flight_path=_NAN) -> Inputs:
         """One live sample (the keyword arguments of :meth:`Pipeline.step`); ``air_velocity`` (north, east,
         down) where finite, else (u, 0, w) rotated to NED; ``track`` the heading where not given."""
-        vel = _live_air_velocity(air_velocity, u, w, theta, heading, roll)
-        return cls(float(t), rho, u, w, q, fx, fz, theta, omega, theta0, B1, heading, roll,
-                   heading if track is None else track, position, vel, bool(stale), airspeed, flight_path, True)
+        return _fast(cls, {"t": float(t), "rho": rho, "u": u, "w": w, "q": q, "fx": fx, "fz": fz, "theta": theta,
+                           "omega": omega, "theta0": theta0, "B1": B1, "heading": heading, "roll": roll,
+                           "track": heading if track is None else track, "position": position,
+                           "air_velocity": _live_air_velocity(air_velocity, u, w, theta, heading, roll),
+                           "stale": bool(stale), "airspeed": airspeed, "flight_path": flight_path, "scalar": True})
 
     @classmethod
     def many(cls, rows) -> Inputs:
@@ -191,8 +193,8 @@ class Pipeline:
         self.settings = {o.name: AdvisorySettings(**{**_settings_dict(config.advisory),
                                                      "on_db": config.thresholds.get(o.name, config.advisory.on_db)})
                          for o in self.observers}  # fmt: skip
-        self._on_list = [self.settings[name].on_db for name in self.names]
-        self._on = np.array(self._on_list)
+        self._on = np.array([self.settings[name].on_db for name in self.names])
+        self._heard = np.array([0.0 if isinstance(o, GroundObserver) else np.nan for o in self.observers])
         self.ground_down = None
         if config.propagation.ground != "none" and config.ground_altitude is not None:
             ref_alt = config.reference.altitude if config.reference is not None else 0.0
@@ -213,24 +215,8 @@ class Pipeline:
         """The chain (module docstring) over ``inputs``, continuing the advisory states and the solver's warm
         start of the calls before; ``progress(i, n)`` is told before and after the table read."""
         n, one = len(inputs), inputs.scalar
-        if one:  # stages 1-3 on Python floats (module docstring)
-            tp = self._map_one(inputs)
-            geo = self._geometry_one(inputs, tp)
-            cols = _columns_one(tp)
-            good = _finite(tp.mu, tp.alpha_tpp, tp.ct) and tp.ct > 0
-            flags = np.array([[inputs.stale, good and not tp.outside_model and not inputs.stale]])
-            stale, valid = flags[:, 0], flags[:, 1]
-        else:
-            tp = self._map_series(inputs)
-            geo = self._geometry_series(inputs, tp)
-            cols = {f: np.asarray(getattr(tp, f), float) for f in _CARRIED}
-            cols["outside_model"] = np.asarray(tp.outside_model, bool)
-            cols["outside_reason"] = np.asarray(tp.outside_reason, np.int64)
-            stale = np.asarray(inputs.stale, bool)
-            mu, ct = cols["mu"], cols["ct"]
-            with np.errstate(invalid="ignore"):
-                good = np.isfinite(mu) & np.isfinite(cols["alpha_tpp"]) & np.isfinite(ct) & (ct > 0)
-            valid = good & ~cols["outside_model"] & ~stale
+        cols, tp, geo = self._stages_one(inputs) if one else self._stages_series(inputs)
+        valid = cols["predicted"]
         if progress is not None:
             progress(0, n)
         ms, outside_env = self._lookup_one(tp, geo) if one and valid[0] else self._lookup_series(cols, geo, valid)
@@ -240,31 +226,54 @@ class Pipeline:
                                    image_distance=geo.image_distance if self.ground_down is not None else None)
         met = band_metrics(prop, self.bpf, harmonics=False)  # NaN where no harmonics were read
         levels = {m: getattr(met, m) for m in LEVELS}
-        t = np.array([inputs.t]) if one else np.asarray(inputs.t, float)
         may_advise = [bool(valid[0]) and not outside_env[0]] if one else valid & ~outside_env
+        t = cols["t"]
         advisory, events, at = self._advise_series(t, cols, geo, may_advise, levels["bvispl_db"])
-        if one:
-            if good and not inputs.stale:  # the next sample's warm start
-                self._last = tp
-        elif (ok := np.nonzero(good & ~stale)[0]).size:
+        # heard at t + r / c at a ground point; NaN toward a direction (+ NaN there, + 0 elsewhere: exact)
+        t_heard = (t[:, None] + geo.path_distance / self.config.propagation.speed_of_sound) + self._heard
+        return _fast(Predictions, {
+            "t": t, "observers": self.names, "mu": cols["mu"], "alpha_tpp": cols["alpha_tpp"], "ct": cols["ct"],
+            "theta0": cols["theta0"], "B1": cols["B1"], "a1": cols["a1"], "outside_model": cols["outside_model"],
+            "outside_reason": cols["outside_reason"], "outside_envelope": outside_env, "stale": cols["stale"],
+            "predicted": valid, "azimuth": geo.azimuth, "elevation": geo.elevation, "distance": geo.distance,
+            "t_heard": t_heard, "levels": levels, "advisory": advisory, "airspeed": cols["airspeed"],
+            "flight_path": cols["flight_path"], "pitch": cols["pitch"], "q": cols["q"], "events": tuple(events),
+            "event_samples": tuple(at)})  # fmt: skip
+
+    def _stages_one(self, x: Inputs):
+        """Stages 1-2 of one sample on Python floats (the fast path): ``(columns of one, TablePoint, geometry)``;
+        the warm start moves on to this sample when its point is finite and it is not stale."""
+        tp = self._map_one(x)
+        geo = self._geometry_one(x, tp)
+        good = _finite(tp.mu, tp.alpha_tpp, tp.ct) and tp.ct > 0
+        if good and not x.stale:
+            self._last = tp
+        vals = np.array([[x.t, tp.mu, tp.alpha_tpp, tp.ct, tp.theta0, tp.B1, tp.a1, _float(x.airspeed),
+                          _float(x.flight_path), _float(x.theta), _float(x.q)]])  # fmt: skip
+        flags = np.array([[tp.outside_model, x.stale, good and not tp.outside_model and not x.stale]])
+        cols = {f: vals[:, j] for j, f in enumerate(_ONE_FLOATS)}
+        cols.update(outside_model=flags[:, 0], stale=flags[:, 1], predicted=flags[:, 2],
+                    outside_reason=np.array([tp.outside_reason], dtype=np.int64))
+        return cols, tp, geo
+
+    def _stages_series(self, x: Inputs):
+        """Stages 1-2 of a series, vectorised: ``(columns (n,), TablePoint of arrays, geometry)``; the warm start
+        moves on to its last sample with a finite point that is not stale."""
+        n = len(x)
+        tp = self._map_series(x)
+        geo = self._geometry_series(x, tp)
+        cols = {f: np.asarray(getattr(tp, f), float) for f in _CARRIED}
+        cols.update(t=np.asarray(x.t, float), outside_model=np.asarray(tp.outside_model, bool),
+                    outside_reason=np.asarray(tp.outside_reason, np.int64), stale=np.asarray(x.stale, bool),
+                    airspeed=_col(x.airspeed, n), flight_path=_col(x.flight_path, n), pitch=_col(x.theta, n),
+                    q=_col(x.q, n))  # fmt: skip
+        mu, ct = cols["mu"], cols["ct"]
+        with np.errstate(invalid="ignore"):
+            good = np.isfinite(mu) & np.isfinite(cols["alpha_tpp"]) & np.isfinite(ct) & (ct > 0)
+        cols["predicted"] = good & ~cols["outside_model"] & ~cols["stale"]
+        if (ok := np.nonzero(good & ~cols["stale"])[0]).size:
             self._last = TablePoint(**{f: getattr(tp, f)[ok[-1]] for f in _TABLE_POINT_FIELDS})
-        c = self.config.propagation.speed_of_sound
-        if one:  # the state's values for the outputs, in one array
-            echo = np.array([[_float(inputs.airspeed), _float(inputs.flight_path), _float(inputs.theta),
-                              _float(inputs.q)]])  # fmt: skip
-            airspeed, flight_path, pitch, q = echo[:, 0], echo[:, 1], echo[:, 2], echo[:, 3]
-        else:
-            airspeed, flight_path, pitch, q = (_col(x, n) for x in (inputs.airspeed, inputs.flight_path,
-                                                                     inputs.theta, inputs.q))  # fmt: skip
-        return Predictions(
-            t=t, observers=self.names, mu=cols["mu"], alpha_tpp=cols["alpha_tpp"], ct=cols["ct"],
-            theta0=cols["theta0"], B1=cols["B1"], a1=cols["a1"], outside_model=cols["outside_model"],
-            outside_reason=cols["outside_reason"], outside_envelope=outside_env, stale=stale, predicted=valid,
-            azimuth=geo.azimuth, elevation=geo.elevation, distance=geo.distance,
-            t_heard=np.where(geo.ground[None, :], t[:, None] + geo.path_distance / c, np.nan), levels=levels,
-            advisory=advisory, airspeed=airspeed, flight_path=flight_path, pitch=pitch, q=q, events=tuple(events),
-            event_samples=tuple(at),
-        )  # fmt: skip
+        return cols, tp, geo
 
     def _map_series(self, x: Inputs) -> TablePoint:
         guess = None
@@ -332,8 +341,8 @@ class Pipeline:
         advisory = np.array([""], dtype=object) if n == 1 else np.full(n, "", dtype=object)
         events, at = [], []
         current = " | ".join(self.active_advisories())
-        if n == 1:  # (no numpy on one sample: NaN compares False)
-            maybe = [any(b >= on for b, on in zip(bvispl[0].tolist(), self._on_list, strict=True))]
+        if n == 1:  # one sample: _advise checks each observer itself (advisories.may_change)
+            maybe = (True,)
         else:
             maybe = np.any(np.nan_to_num(bvispl, nan=-np.inf) >= self._on[None, :], axis=1)
         mu, alpha, ct = cols["mu"], cols["alpha_tpp"], cols["ct"]
@@ -404,16 +413,9 @@ class Pipeline:
 
 #: TablePoint fields the predictions carry.
 _CARRIED = ("mu", "alpha_tpp", "ct", "theta0", "B1", "a1")
+#: The float columns of one sample, in _stages_one's order.
+_ONE_FLOATS = ("t", *_CARRIED, "airspeed", "flight_path", "pitch", "q")
 _TABLE_POINT_FIELDS = tuple(TablePoint.__dataclass_fields__)
-
-
-def _columns_one(tp) -> dict:
-    """The TablePoint fields the predictions carry, of one sample, as arrays of one."""
-    vals = np.array([[getattr(tp, f) for f in _CARRIED]], dtype=float)
-    out = {f: vals[:, j] for j, f in enumerate(_CARRIED)}
-    out["outside_model"] = np.array([bool(tp.outside_model)])
-    out["outside_reason"] = np.array([int(tp.outside_reason)], dtype=np.int64)
-    return out
 
 
 def _finite(*xs) -> bool:

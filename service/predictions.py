@@ -68,28 +68,42 @@ class Predictions:
 
     def __getitem__(self, i: int) -> Prediction:
         """The prediction of sample ``i`` (negative counts from the end)."""
-        n = len(self)
+        n = self.t.shape[0]
         if not -n <= i < n:
             raise IndexError(f"sample {i} of {n}")
-        i %= n
+        if i < 0:
+            i += n
         names = self.observers
         predicted = bool(self.predicted[i])
         levels = {}
         if predicted:
-            per = zip(*(self.levels[m][i].tolist() for m in LEVELS), strict=True)
-            levels = {name: dict(zip(LEVELS, vals, strict=True)) for name, vals in zip(names, per, strict=True)}
+            lv = self.levels
+            oa, lf, bv, dba = (lv[m][i].tolist() for m in LEVELS)
+            m0, m1, m2, m3 = LEVELS
+            levels = {name: {m0: a, m1: b, m2: c, m3: d}
+                      for name, a, b, c, d in zip(names, oa, lf, bv, dba, strict=True)}
         geo = zip(self.azimuth[i].tolist(), self.elevation[i].tolist(), self.distance[i].tolist(),
                   self.t_heard[i].tolist(), strict=True)  # fmt: skip
-        events = tuple(ev for ev, j in zip(self.events, self.event_samples, strict=True) if j == i)
-        return Prediction(
-            t=float(self.t[i]), observers=names, mu=float(self.mu[i]), alpha_tpp=float(self.alpha_tpp[i]),
-            ct=float(self.ct[i]), theta0=float(self.theta0[i]), B1=float(self.B1[i]), a1=float(self.a1[i]),
-            outside_model=bool(self.outside_model[i]), outside_reason=int(self.outside_reason[i]),
-            outside_envelope=bool(self.outside_envelope[i]), stale=bool(self.stale[i]), predicted=predicted,
-            levels=levels, geometry=dict(zip(names, geo, strict=True)), advisory=str(self.advisory[i]),
-            events=events, airspeed=float(self.airspeed[i]), flight_path=float(self.flight_path[i]),
-            pitch=float(self.pitch[i]), q=float(self.q[i]),
-        )  # fmt: skip
+        events = ()
+        if self.events:
+            events = tuple(ev for ev, j in zip(self.events, self.event_samples, strict=True) if j == i)
+        return _fast(Prediction, {
+            "t": self.t.item(i), "observers": names, "mu": self.mu.item(i), "alpha_tpp": self.alpha_tpp.item(i),
+            "ct": self.ct.item(i), "theta0": self.theta0.item(i), "B1": self.B1.item(i), "a1": self.a1.item(i),
+            "outside_model": bool(self.outside_model[i]), "outside_reason": int(self.outside_reason[i]),
+            "outside_envelope": bool(self.outside_envelope[i]), "stale": bool(self.stale[i]), "predicted": predicted,
+            "levels": levels, "geometry": dict(zip(names, geo, strict=True)), "advisory": str(self.advisory[i]),
+            "events": events, "airspeed": self.airspeed.item(i), "flight_path": self.flight_path.item(i),
+            "pitch": self.pitch.item(i), "q": self.q.item(i)})  # fmt: skip
+
+
+def _fast(cls, values: dict):
+    """An instance of the frozen dataclass ``cls`` with every field in ``values``, without its generated
+    ``__init__``: one dict update instead of one ``object.__setattr__`` per field (the live path makes one
+    Prediction and one Predictions per sample; the 25 calls were 3-4 us of its 0.3 ms)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
 
 
 @dataclass(frozen=True, eq=False)
