@@ -157,7 +157,6 @@ def propagate_harmonics(ms_ref, r_ref, distance, bpf, options: PropagationOption
     if options.ground not in GROUND_MODELS:
         raise InputRangeError(f"ground: {options.ground!r}; expected one of {', '.join(GROUND_MODELS)}")
     ms_ref = np.asarray(ms_ref, dtype=float)
-    f = bpf * np.arange(1, ms_ref.shape[-1] + 1)
     alpha = _harmonic_absorption(float(bpf), ms_ref.shape[-1], options)
     r1 = np.asarray(distance, dtype=float)[..., None]
     a1 = 10.0 ** (-alpha * r1 / 20.0)
@@ -169,7 +168,7 @@ def propagate_harmonics(ms_ref, r_ref, distance, bpf, options: PropagationOption
         a2 = 10.0 ** (-alpha * r2s / 20.0)
         echo = (a2 / r2s) ** 2
         if options.ground == "hard":
-            k = 2.0 * np.pi * f / options.speed_of_sound
+            k = 2.0 * np.pi * (bpf * np.arange(1, ms_ref.shape[-1] + 1)) / options.speed_of_sound
             echo = echo + 2.0 * a1 * a2 / (r1 * r2s) * np.cos(k * (r2s - r1))
         gain = gain + np.where(has, echo, 0.0)
     return ms_ref * r_ref**2 * gain
