@@ -382,10 +382,25 @@ def _gps_week_clock(tables, nrec, counters: Counters, notes: list[str]):
     return t
 
 
+#: The most records a dataflash log may hold, counted before it is parsed (binary: the record headers 0xA3 0x95,
+#: an upper bound; text: the lines). Records cost far more memory than their bytes while read (measured: a
+#: 100 MB .bin of 4.3 million ATT records 2.07 GB, 20x the file; a 93 MB text log of 1.7 million lines 1.28 GB,
+#: 14x), so the 2 GiB file limit alone allowed some 40 GB. The bounds keep a log to about 3 GB while read, as
+#: the replay's 2,000,000 predictions: about 6 million binary records (260 MB of .bin; 4.6 h at log171.bin's
+#: 360 records/s) and 4 million text lines.
+MAX_BIN_RECORDS = 6_000_000
+MAX_TEXT_LINES = 4_000_000
+
+
 def read_dataflash(path, data: bytes, *, text: bool) -> TelemetryLog:
     """Read an ArduPilot dataflash log (module docstring); ``data`` is the file's content."""
     counters = Counters()
     notes: list[str] = []
+    count, limit, what = ((data.count(b"\n"), MAX_TEXT_LINES, "lines") if text else
+                          (data.count(b"\xa3\x95"), MAX_BIN_RECORDS, "records"))
+    if count > limit:
+        raise TelemetryError(f"{path}: {count} {what}, more than the {limit} a dataflash log may hold (each record "
+                             "costs hundreds of bytes of memory while it is read); split the log")
     if text:
         tables, nrec = parse_text(data.decode("latin-1"), counters)
     else:
