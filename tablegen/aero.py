@@ -84,6 +84,8 @@ def reduced_time_step(velocity, dt, chord):
     return 2.0 * np.abs(np.asarray(velocity, dtype=float)) * np.asarray(dt, dtype=float) / chord
 
 
+# 90 lines, 27 of them its docstring (each argument with its units): one recursion (seed eqs. 3.48-3.51), kept whole to
+# read against the seed.
 def indicial_effective_aoa(
     alpha,
     ds,

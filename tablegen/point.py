@@ -482,6 +482,8 @@ def _resampled(pressure, n):
     return np.fft.irfft(y, n=n, axis=-1) * (n / m)
 
 
+# 96 lines, 25 of them its docstring (each argument with its units): the one table-point pipeline, stage after stage
+# (docs/architecture.md §2).
 def point_noise(
     aircraft,
     condition: TPPCondition,
@@ -531,22 +533,8 @@ def point_noise(
     n_bins = N_HARMONICS * nb
     amps = {}
     if "thickness" in settings.sources:
-        if thickness is not None:
-            same = (thickness.key == settings.thickness_key() and abs(thickness.mu - float(condition.mu)) < 1e-12
-                    and abs(thickness.alpha_tpp - float(condition.alpha_tpp)) < 1e-12
-                    and len(thickness.directions) == len(directions)
-                    and np.array_equal(thickness.directions.azimuth, directions.azimuth)
-                    and np.array_equal(thickness.directions.elevation, directions.elevation)
-                    and np.array_equal(thickness.directions.radius, directions.radius))  # fmt: skip
-            if not same:
-                raise InputRangeError(
-                    "thickness: the precomputed field is for another (mu, alpha_TPP), directions or thickness "
-                    "settings; expected the same as this point's"
-                )
-            amps["thickness"] = thickness.amplitude
-        else:
-            thickness = thickness_field(aircraft, condition, directions, settings, speed_of_sound)
-            amps["thickness"] = thickness.amplitude
+        thickness = _thickness_of_point(aircraft, condition, directions, settings, speed_of_sound, thickness)
+        amps["thickness"] = thickness.amplitude
     loads = {}
     filaments = None
     if "bvi" in settings.sources or miss_distance:  # one quasi-steady wake for the bvi loads and the miss distance
@@ -569,22 +557,7 @@ def point_noise(
     if settings.method == "time" or keep_pressure:
         # time-domain histories: the "time" method's levels, or the plots' records (with the harmonic method at
         # max(n_tau, n_t) source samples, the time-domain path's own converged resolution)
-        pressures = {}
-        if "thickness" in settings.sources:
-            pressures["thickness"] = thickness.pressure if thickness is not None and thickness.pressure is not None \
-                else _time_thickness(aircraft, condition, obs, settings, medium)
-        for name, ld in loads.items():
-            n_tau = getattr(settings, f"n_tau_{name}")
-            n_t = getattr(settings, f"n_t_{name}")
-            if settings.method == "harmonic":
-                n_tau = max(n_tau, n_t)
-                if name == "loading":
-                    ld = condition_loads(condition, loads_rotor, n_tau, settings.inflow)
-            lres = rotor_noise(
-                loads_rotor, obs, {name: ld}, thickness=False, medium=medium, n_tau=n_tau, n_t=n_t,
-                n_chord_loading=settings.n_chord_loading, backend=settings.backend,
-            )  # fmt: skip
-            pressures[name] = lres.sources[name].pressure
+        pressures = _time_pressures(aircraft, condition, loads_rotor, obs, loads, settings, medium, thickness)
         if settings.method == "time":
             amps = {name: _amplitudes(pressures[name], n_bins, name) for name in SOURCES if name in pressures}
         if keep_pressure:
@@ -607,6 +580,48 @@ def point_noise(
     )  # fmt: skip
     return PointResult(float(condition.mu), float(condition.alpha_tpp), float(condition.ct), directions, levels,
                        state, res.bpf, settings, res if keep_pressure else None)  # fmt: skip
+
+
+def _thickness_of_point(aircraft, condition, directions, settings, speed_of_sound, thickness):
+    """The thickness field of a point: the precomputed one (checked to be of the same (mu, alpha_TPP),
+    directions and thickness settings), or computed now."""
+    if thickness is None:
+        return thickness_field(aircraft, condition, directions, settings, speed_of_sound)
+    same = (thickness.key == settings.thickness_key() and abs(thickness.mu - float(condition.mu)) < 1e-12
+            and abs(thickness.alpha_tpp - float(condition.alpha_tpp)) < 1e-12
+            and len(thickness.directions) == len(directions)
+            and np.array_equal(thickness.directions.azimuth, directions.azimuth)
+            and np.array_equal(thickness.directions.elevation, directions.elevation)
+            and np.array_equal(thickness.directions.radius, directions.radius))  # fmt: skip
+    if not same:
+        raise InputRangeError(
+            "thickness: the precomputed field is for another (mu, alpha_TPP), directions or thickness "
+            "settings; expected the same as this point's"
+        )
+    return thickness
+
+
+def _time_pressures(aircraft, condition, loads_rotor, obs, loads, settings, medium, thickness) -> dict:
+    """The time-domain pressure histories of a point's sources (the "time" method's levels, or the plots'
+    records; with the harmonic method at max(n_tau, n_t) source samples, the time-domain path's own converged
+    resolution)."""
+    pressures = {}
+    if "thickness" in settings.sources:
+        pressures["thickness"] = thickness.pressure if thickness is not None and thickness.pressure is not None \
+            else _time_thickness(aircraft, condition, obs, settings, medium)
+    for name, ld in loads.items():
+        n_tau = getattr(settings, f"n_tau_{name}")
+        n_t = getattr(settings, f"n_t_{name}")
+        if settings.method == "harmonic":
+            n_tau = max(n_tau, n_t)
+            if name == "loading":
+                ld = condition_loads(condition, loads_rotor, n_tau, settings.inflow)
+        lres = rotor_noise(
+            loads_rotor, obs, {name: ld}, thickness=False, medium=medium, n_tau=n_tau, n_t=n_t,
+            n_chord_loading=settings.n_chord_loading, backend=settings.backend,
+        )  # fmt: skip
+        pressures[name] = lres.sources[name].pressure
+    return pressures
 
 
 def table_point(

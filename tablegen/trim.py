@@ -103,6 +103,8 @@ def _rotor(aircraft, rho, v, gam, x, guess=None):
     return u, w, st
 
 
+# 83 lines, 23 of them its docstring (each argument with its units): one solve of X = Z = M = 0 (eqs. 3.8-3.10)
+# from several starts, with its checks.
 def trim(aircraft, airspeed, flight_path=0.0, rho=1.225, *, guess=None) -> TrimResult:
     """Trim for airspeed [m/s] and flight-path angle [rad] (positive climb, negative descent), seed §3.5.
 

@@ -740,6 +740,35 @@ def _observer_rows(xo, vel, c, sc, n_grid):
     return out
 
 
+def _contiguous(tau, y, v, a, observers):
+    """The source samples and the observers' positions and velocities as C-contiguous float64 arrays."""
+    xo, vo = observers.position, observers.velocity
+    return tuple(np.ascontiguousarray(x, dtype=float) for x in (tau, y, v, a, xo, vo))
+
+
+def _check_source_mach(v, c: float) -> None:
+    """Refuse sources at or above Mach 1 (M_r = r̂·M is at most |M|, so this covers the singularity M_r = 1)."""
+    mach = np.sqrt(np.einsum("pki,pki->pk", v, v)).max() / c if v.size else 0.0
+    if mach >= 1.0:
+        raise InputRangeError(
+            f"source Mach number: {mach:.3f} >= 1; the Formulation 1A evaluation supports subsonic "
+            "sources only (relative Mach number M_r < 1)"
+        )
+
+
+def _backend(backend: str) -> str:
+    """"auto" as "numba" when numba is installed, else "numpy"; an unknown or unavailable backend refused."""
+    if backend == "auto":
+        backend = "numba" if HAVE_NUMBA else "numpy"
+    if backend == "numba" and not HAVE_NUMBA:
+        raise InputRangeError("backend: 'numba' requested but numba is not installed (extra 'fast')")
+    if backend not in ("numba", "numpy"):
+        raise InputRangeError(f"backend: {backend!r}; expected 'auto', 'numba' or 'numpy'")
+    return backend
+
+
+# 94 lines, 35 of them its docstring (each argument with its units): the argument checks and one kernel call, in the
+# order the module docstring derives them.
 def radiate(
     tau,
     y,
@@ -795,28 +824,13 @@ def radiate(
     mr_max : (n_obs,) largest relative Mach number M_r over all sources and source times
     """
     c = float(speed_of_sound)
-    tau = np.ascontiguousarray(tau, dtype=float)
-    y = np.ascontiguousarray(y, dtype=float)
-    v = np.ascontiguousarray(v, dtype=float)
-    a = np.ascontiguousarray(a, dtype=float)
-    xo = np.ascontiguousarray(observers.position, dtype=float)
-    vo = np.ascontiguousarray(observers.velocity, dtype=float)
+    tau, y, v, a, xo, vo = _contiguous(tau, y, v, a, observers)
     if np.any(np.einsum("oi,oi->o", vo, vo) >= c * c):
         raise InputRangeError("observer velocity: supersonic or sonic; expected |V| < speed of sound")
-    mach = np.sqrt(np.einsum("pki,pki->pk", v, v)).max() / c if v.size else 0.0
-    if mach >= 1.0:
-        raise InputRangeError(
-            f"source Mach number: {mach:.3f} >= 1; the Formulation 1A evaluation supports subsonic "
-            "sources only (relative Mach number M_r < 1)"
-        )
+    _check_source_mach(v, c)
     if period is None and (t_start is None or tau.size < 4):
         raise InputRangeError("radiate: non-periodic sources need t_start and at least 4 source times")
-    if backend == "auto":
-        backend = "numba" if HAVE_NUMBA else "numpy"
-    if backend == "numba" and not HAVE_NUMBA:
-        raise InputRangeError("backend: 'numba' requested but numba is not installed (extra 'fast')")
-    if backend not in ("numba", "numpy"):
-        raise InputRangeError(f"backend: {backend!r}; expected 'auto', 'numba' or 'numpy'")
+    backend = _backend(backend)
     has_q = q is not None
     has_f = force is not None
     if backend == "numpy":
@@ -876,6 +890,8 @@ def _harmonics_numpy(tau, y, v, a, q, qd, f, fd, xo, vo, c, scale_t, n_h, chunk=
     return out
 
 
+# 94 lines, 40 of them its docstring (each argument with its units): the argument checks, the reference path, then the
+# compiled one (_harmonics_spread).
 def radiate_harmonics(
     tau,
     y,
@@ -935,12 +951,7 @@ def radiate_harmonics(
     sources covers the singularity M_r = 1 of Formulation 1A.
     """
     c = float(speed_of_sound)
-    tau = np.ascontiguousarray(tau, dtype=float)
-    y = np.ascontiguousarray(y, dtype=float)
-    v = np.ascontiguousarray(v, dtype=float)
-    a = np.ascontiguousarray(a, dtype=float)
-    xo = np.ascontiguousarray(observers.position, dtype=float)
-    vo = np.ascontiguousarray(observers.velocity, dtype=float)
+    tau, y, v, a, xo, vo = _contiguous(tau, y, v, a, observers)
     n_h = int(n_harmonics)
     fold = int(fold)
     n_k = tau.size
@@ -953,18 +964,8 @@ def radiate_harmonics(
                               "moving together with the sources' frame (e.g. hub_observers)")  # fmt: skip
     if float(vel @ vel) >= c * c:
         raise InputRangeError("observer velocity: supersonic or sonic; expected |V| < speed of sound")
-    mach = np.sqrt(np.einsum("pki,pki->pk", v, v)).max() / c if v.size else 0.0
-    if mach >= 1.0:
-        raise InputRangeError(
-            f"source Mach number: {mach:.3f} >= 1; the Formulation 1A evaluation supports subsonic "
-            "sources only (relative Mach number M_r < 1)"
-        )
-    if backend == "auto":
-        backend = "numba" if HAVE_NUMBA else "numpy"
-    if backend == "numba" and not HAVE_NUMBA:
-        raise InputRangeError("backend: 'numba' requested but numba is not installed (extra 'fast')")
-    if backend not in ("numba", "numpy"):
-        raise InputRangeError(f"backend: {backend!r}; expected 'auto', 'numba' or 'numpy'")
+    _check_source_mach(v, c)
+    backend = _backend(backend)
     if precision not in ("single", "double"):
         raise InputRangeError(f"precision: {precision!r}; expected 'single' or 'double'")
     pair = isinstance(force, tuple)
@@ -983,6 +984,14 @@ def radiate_harmonics(
         if pair:
             return [one_source(f, fd) for f, fd in zip(force, force_dot, strict=True)]
         return one_source(force, force_dot)
+    return _harmonics_spread(tau, y, v, a, xo, vel, c, q, q_dot, force, force_dot, period, n_h, fold, pair,
+                             precision)
+
+
+def _harmonics_spread(tau, y, v, a, xo, vel, c, q, q_dot, force, force_dot, period, n_h, fold, pair, precision):
+    """The compiled path of :func:`radiate_harmonics`: the samples spread onto a uniform grid by cubic
+    B-splines (the numba kernel) and an FFT (module docstring, "Harmonics")."""
+    n_k = tau.size
     # grid: a multiple of the samples per folded period L = n_tau / fold (when the sample phases are uniform
     # the trapezoidal sums are L-periodic in h, and the spline's aliases h + n n_grid then fall on h itself
     # instead of on another, maybe much louder, harmonic) with >= 12 points per harmonic

@@ -740,6 +740,8 @@ def loading_noise(
     return res.sources[label]
 
 
+# 99 lines, 28 of them its docstring (each argument with its units): one pass over the sources: geometry, sampling,
+# radiation, in the order of seed §2.3.
 def rotor_noise(
     rotor: Rotor,
     observers: Observers,
@@ -841,6 +843,8 @@ def rotor_noise(
     return result
 
 
+# 96 lines, 28 of them its docstring (each argument with its units): one pass over the sources, the frequency-domain
+# twin of rotor_noise.
 def rotor_harmonics(
     rotor: Rotor,
     observers: Observers,

@@ -192,17 +192,7 @@ def run_maneuver(args, options) -> int:
     t2 = time.perf_counter()
     chord = aircraft.rotor.chord
     rev = 2 * math.pi / aircraft.rotor.omega
-    rows = []
-    for i in range(len(res.t_start)):
-        row = {"t_start_s": float(res.t_start[i]), "t_end_s": float(res.t_end[i]),
-               "revolution": float(res.t_mid[i] / rev), "alpha_tpp_deg": math.degrees(res.alpha_tpp[i]),
-               "theta_b_deg": math.degrees(res.theta_b[i]), "mu": float(res.mu[i]), "ct": float(res.ct[i])}
-        for key, rep in (("ti", res.ti[i]), ("qs", res.qs[i])):
-            row |= {f"miss_{key}_m": rep.miss, f"miss_{key}_chords": rep.miss / chord,
-                    f"miss_{key}_psi_deg": math.degrees(rep.miss_psi), f"miss_{key}_r_over_R": rep.miss_x,
-                    f"mean_height_adv_{key}_m": rep.mean_adv, f"mean_height_adv_tpp_{key}_m": rep.mean_adv_tpp,
-                    f"n_crossings_{key}": int(rep.crossings.psi.size)}
-        rows.append(row)
+    rows = _interval_rows(res, chord, rev)
     out = {
         "maneuver": man.name, "aircraft": aircraft.name, "flapping": flapping, "turns": options.turns,
         "dpsi_deg": math.degrees(options.dpsi), "interval_revs": res.interval_revs,
@@ -234,8 +224,36 @@ def run_maneuver(args, options) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
+    _print_maneuver(aircraft, man, flapping, options, res, rows, out, t1 - t0, t2 - t1)
+    if args.csv:
+        print(f"csv: {args.csv}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return 0
+
+
+def _interval_rows(res, chord: float, rev: float) -> list[dict]:
+    """One row per report interval of a manoeuvre's wake: its times, state and the miss distances, heights and
+    crossings of the time-integrated (``ti``) and quasi-steady (``qs``) wakes."""
+    rows = []
+    for i in range(len(res.t_start)):
+        row = {"t_start_s": float(res.t_start[i]), "t_end_s": float(res.t_end[i]),
+               "revolution": float(res.t_mid[i] / rev), "alpha_tpp_deg": math.degrees(res.alpha_tpp[i]),
+               "theta_b_deg": math.degrees(res.theta_b[i]), "mu": float(res.mu[i]), "ct": float(res.ct[i])}
+        for key, rep in (("ti", res.ti[i]), ("qs", res.qs[i])):
+            row |= {f"miss_{key}_m": rep.miss, f"miss_{key}_chords": rep.miss / chord,
+                    f"miss_{key}_psi_deg": math.degrees(rep.miss_psi), f"miss_{key}_r_over_R": rep.miss_x,
+                    f"mean_height_adv_{key}_m": rep.mean_adv, f"mean_height_adv_tpp_{key}_m": rep.mean_adv_tpp,
+                    f"n_crossings_{key}": int(rep.crossings.psi.size)}
+        rows.append(row)
+    return rows
+
+
+def _print_maneuver(aircraft, man, flapping, options, res, rows, out, t_sim: float, t_wake: float) -> None:
+    """The text report of ``tablegen wake --maneuver``: the run, then one line per report interval."""
+    chord = aircraft.rotor.chord
     print(f"{aircraft.name}, {man.name}: {man.duration:g} s from trim at {out['trim']['airspeed_kt']:.1f} kt "
-          f"({flapping} flapping); simulation {t1 - t0:.1f} s, wake {t2 - t1:.1f} s ({res.n_steps} steps)")
+          f"({flapping} flapping); simulation {t_sim:.1f} s, wake {t_wake:.1f} s ({res.n_steps} steps)")
     print(f"wake: {options.turns:g} turns, {math.degrees(options.dpsi):g} deg steps; miss distance over the outer "
           f"half span per {res.interval_revs:g} rev, time-integrated (eq. 3.44) | quasi-steady (eqs. 3.52-3.54)")
     if res.n_clamped:
@@ -246,8 +264,3 @@ def run_maneuver(args, options) -> int:
         print(f"  {0.5 * (r['t_start_s'] + r['t_end_s']):5.2f} {r['revolution']:5.1f}  {r['alpha_tpp_deg']:+7.2f}  "
               f"{r['miss_ti_chords']:+10.2f}  {r['mean_height_adv_ti_m'] / chord:+15.2f}     | "
               f"{r['miss_qs_chords']:+10.2f}  {r['mean_height_adv_qs_m'] / chord:+15.2f}")
-    if args.csv:
-        print(f"csv: {args.csv}")
-    if args.plot:
-        print(f"plot: {args.plot}")
-    return 0

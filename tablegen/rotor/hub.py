@@ -57,6 +57,8 @@ def hub_plane_velocity(u, w, shaft_tilt):
     return u * cs - w * ss, u * ss + w * cs
 
 
+# 100 lines, 27 of them its docstring (each argument with its units): the equations of App. D in the seed's order, kept
+# whole to read against it.
 def rotor_state(
     rotor,
     rho,
@@ -159,6 +161,7 @@ def rotor_state(
     )
 
 
+# 87 lines, 32 of them its docstring (each argument with its units): one Newton iteration with its checks.
 def controls_for_rotor_force(
     rotor,
     rho,

@@ -226,6 +226,8 @@ def _newton_vec(a1, L, p, rep, tol, max_iter, iters):
     return a1, L, res, done, _slope(r1_a, r1_L, r2h_a, r2h_L), extra
 
 
+# 83 lines, 28 of them its docstring (each argument with its units): one solve of eqs. (3.12)-(3.13),
+# (3.40)-(3.41), (D.1), (D.12)-(D.18) with its checks.
 def solve_rotor_force(rotor, rho, u, w, q, thrust_hp, hforce_hp, shaft_tilt, *, omega=None, A1=0.0,
                       theta0=None, B1=None, guess=None, tol: float = SOLVE_TOL,
                       max_iter: int = SOLVE_MAX_ITER) -> RotorSolution:

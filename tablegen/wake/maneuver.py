@@ -228,6 +228,39 @@ def _rates(sim):
     return np.gradient(sim.a1, sim.t), np.gradient(sim.b1, sim.t)
 
 
+def _step_states(sim, t, t_n, t_h, *, theta_b=False):
+    """The simulation's state interpolated at the wake-step instants ``t_n`` (quasi-steady wake, crossings) and
+    at the mid-steps ``t_h`` (convection), with the inflow ratio lambda_i0 of eq. (D.16) as ``li0``; and the
+    interpolation itself (``at(times)``)."""
+    a1dot, b1dot = _rates(sim)
+    series = {"u": sim.y[:, 0], "w": sim.y[:, 1], "q": sim.y[:, 2], "a1": sim.a1, "b1": sim.b1, "a1dot": a1dot,
+              "b1dot": b1dot, "mu": sim.mu, "alpha": sim.alpha_tpp, "ct": sim.ct, "lam": sim.lambda_tpp}
+    if theta_b:
+        series["theta_b"] = sim.y[:, 3]
+
+    def at(times):
+        return {k: np.interp(times, t, v) for k, v in series.items()}
+
+    sn, sh = at(t_n), at(t_h)
+    for s in (sn, sh):
+        s["li0"] = np.maximum(s["lam"] + s["mu"] * np.tan(s["alpha"]), 0.0)  # D.16
+    return sn, sh, at
+
+
+def _starting_wake(aircraft, sn, rho, psi0, dpsi, turns, scheme) -> TimeIntegratedWake:
+    """The time-integrated wake at the first step: the quasi-steady wake of the first state, with the
+    circulation of eqs. (3.42)-(3.43) of its (clamped) table point."""
+    from tablegen.wake.strength import tip_vortex_strength
+
+    rotor = aircraft.rotor
+    cond0, _ = _clamped_condition(aircraft, sn["mu"][0], sn["alpha"][0], sn["ct"][0], rho)
+    grid = np.linspace(0.0, 2.0 * math.pi, 721)
+    g_tab, _ = tip_vortex_strength(cond0, grid)
+    return TimeIntegratedWake.from_quasi_steady(
+        psi0, dpsi, turns, rotor.n_blades, rotor.radius, rotor.omega, float(sn["mu"][0]), float(sn["alpha"][0]),
+        float(sn["li0"][0]), gamma=lambda phi: np.interp(np.mod(phi, 2.0 * math.pi), grid, g_tab), scheme=scheme)
+
+
 def _clamped_condition(aircraft, mu, alpha, ct, rho):
     from tablegen.rotor.tpp import ALPHA_MAX, MU_MAX, tpp_condition
 
@@ -271,6 +304,8 @@ def _all_blade_crossings(psi0, nodes, gamma, age, radius, a0, x_min, min_age):
     return _concat(out)
 
 
+# 82 lines, 34 of them its docstring (each argument with its units): the set-up and one loop over the wake steps (what
+# is kept of each is _WakeRecorder's).
 def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapshot_revs=5.0, scheme="heun",
                   lateral=True, x_min=0.5, min_age=MIN_AGE, t_end=None, chunk=90):
     """Time-integrated tip-vortex wake through a simulated manoeuvre, seed eq. (3.44) (see module docstring).
@@ -316,6 +351,49 @@ def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapsh
     rotor = aircraft.rotor
     nb, radius, omega, a0 = rotor.n_blades, rotor.radius, rotor.omega, float(rotor.precone)
     t = np.asarray(sim.t, dtype=float)
+    dt_w, steps_per_rev, n_steps, m_int, n_int, m_snap = _report_steps(t, t_end, nb, omega, dpsi, interval_revs,
+                                                                       snapshot_revs)  # fmt: skip
+
+    # states at the step instants (for the quasi-steady wake and the crossings) and at mid-steps (convection)
+    t_n = t[0] + dt_w * np.arange(n_steps + 1)
+    t_h = t_n[:-1] + 0.5 * dt_w
+    sn, sh, at = _step_states(sim, t, t_n, t_h, theta_b=True)
+    v_h, w_h = tpp_kinematics(aircraft, sh["u"], sh["w"], sh["q"], sh["a1"], sh["b1"], sh["a1dot"], sh["b1dot"],
+                              lateral=lateral)
+
+    # circulation released at each step (eqs. 3.42-3.43 on the clamped table point of the current loads)
+    cond_all, clamped = _clamped_condition(aircraft, sn["mu"][:, None], sn["alpha"][:, None], sn["ct"][:, None], rho)
+    psi0 = 0.0
+    psi_n = psi0 + dpsi * np.arange(n_steps + 1)
+    psi_k = psi_n[:, None] + 2.0 * math.pi * np.arange(nb)[None, :] / nb
+    gam_new, _ = tip_vortex_strength(cond_all, psi_k)
+    n_clamped = int(np.count_nonzero(clamped))
+
+    wake = _starting_wake(aircraft, sn, rho, psi0, dpsi, turns, scheme)
+    rec = _WakeRecorder(aircraft, sim, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap,
+                        steps_per_rev, x_min, min_age, chunk)  # fmt: skip
+    rec.record(0)
+    for n in range(n_steps):
+        wake.step(v_h[n], float(sh["li0"][n]), float(sh["lam"][n]), float(sh["mu"][n]),
+                  tpp_angular_velocity=w_h[n], new_gamma=gam_new[n + 1])
+        rec.record(n + 1)
+    rec.flush()
+    ti_parts, qs_parts, snaps = rec.ti_parts, rec.qs_parts, rec.snaps
+
+    mid = at(t[0] + dt_w * (m_int * (np.arange(n_int) + 0.5)))
+    return ManeuverWake(
+        t_start=t[0] + dt_w * m_int * np.arange(n_int), t_end=t[0] + dt_w * m_int * (np.arange(n_int) + 1),
+        alpha_tpp=mid["alpha"], mu=mid["mu"], ct=mid["ct"], theta_b=mid["theta_b"],
+        ti=[_report(_concat(p), dpsi, radius, a0) for p in ti_parts],
+        qs=[_report(_concat(p), dpsi, radius, a0) for p in qs_parts],
+        snapshots=snaps, n_clamped=n_clamped, n_steps=n_steps, dpsi=dpsi, turns=turns,
+        interval_revs=m_int / steps_per_rev, lateral=lateral, scheme=scheme)
+
+
+def _report_steps(t, t_end, nb, omega, dpsi, interval_revs, snapshot_revs):
+    """The wake steps of :func:`maneuver_wake`: ``(dt_w [s], steps per revolution, n_steps, steps per report
+    interval, report intervals, steps per snapshot)``, n_steps a whole number of intervals; the arguments
+    checked."""
     if t.size < 2:
         raise InputRangeError("wake: the simulation has fewer than two samples")
     t_stop = t[-1] if t_end is None else min(float(t_end), t[-1])
@@ -331,104 +409,72 @@ def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapsh
     if n_int < 1:
         raise InputRangeError(f"wake: the simulation ({t_stop - t[0]:.3f} s) is shorter than one report interval "
                               f"({m_int * dt_w:.3f} s)")
-    n_steps = n_int * m_int
     m_snap = max(1, round(snapshot_revs * steps_per_rev))
+    return dt_w, steps_per_rev, n_int * m_int, m_int, n_int, m_snap
 
-    # states at the step instants (for the quasi-steady wake and the crossings) and at mid-steps (convection)
-    t_n = t[0] + dt_w * np.arange(n_steps + 1)
-    t_h = t_n[:-1] + 0.5 * dt_w
-    a1dot, b1dot = _rates(sim)
-    col = {name: sim.y[:, i] for i, name in enumerate(("u", "w", "q", "theta_b"))}
-    series = {"u": col["u"], "w": col["w"], "q": col["q"], "theta_b": col["theta_b"], "a1": sim.a1, "b1": sim.b1,
-              "a1dot": a1dot, "b1dot": b1dot, "mu": sim.mu, "alpha": sim.alpha_tpp, "ct": sim.ct,
-              "lam": sim.lambda_tpp}
 
-    def at(times):
-        return {k: np.interp(times, t, v) for k, v in series.items()}
+class _WakeRecorder:
+    """What :func:`maneuver_wake` keeps of each wake step: the blade-vortex crossings of the time-integrated
+    and the quasi-steady wake per report interval (``ti_parts``, ``qs_parts``; steps evaluated ``chunk`` at a
+    time) and the node snapshots (``snaps``)."""
 
-    sn, sh = at(t_n), at(t_h)
-    for s in (sn, sh):
-        s["li0"] = np.maximum(s["lam"] + s["mu"] * np.tan(s["alpha"]), 0.0)  # D.16
-    v_h, w_h = tpp_kinematics(aircraft, sh["u"], sh["w"], sh["q"], sh["a1"], sh["b1"], sh["a1dot"], sh["b1dot"],
-                              lateral=lateral)
+    def __init__(self, aircraft, sim, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap,
+                 steps_per_rev, x_min, min_age, chunk):  # fmt: skip
+        self.aircraft, self.sim, self.wake, self.sn, self.t_n = aircraft, sim, wake, sn, t_n
+        self.psi_n, self.psi_k, self.n_steps, self.m_int, self.n_int = psi_n, psi_k, n_steps, m_int, n_int
+        self.m_snap, self.steps_per_rev, self.chunk = m_snap, steps_per_rev, chunk
+        self.x_min, self.min_age = x_min, min_age
+        rotor = aircraft.rotor
+        self.radius, self.a0 = rotor.radius, float(rotor.precone)
+        self.age = dpsi * np.arange(wake.nodes.shape[1])
+        self.ti_parts: list[list] = [[] for _ in range(n_int)]
+        self.qs_parts: list[list] = [[] for _ in range(n_int)]
+        self.snaps = []
+        self.buf_idx, self.buf_nodes, self.buf_gam = [], [], []
 
-    # circulation released at each step (eqs. 3.42-3.43 on the clamped table point of the current loads)
-    cond_all, clamped = _clamped_condition(aircraft, sn["mu"][:, None], sn["alpha"][:, None], sn["ct"][:, None], rho)
-    psi0 = 0.0
-    psi_n = psi0 + dpsi * np.arange(n_steps + 1)
-    psi_k = psi_n[:, None] + 2.0 * math.pi * np.arange(nb)[None, :] / nb
-    gam_new, _ = tip_vortex_strength(cond_all, psi_k)
-    n_clamped = int(np.count_nonzero(clamped))
-
-    cond0, _ = _clamped_condition(aircraft, sn["mu"][0], sn["alpha"][0], sn["ct"][0], rho)
-    grid = np.linspace(0.0, 2.0 * math.pi, 721)
-    g_tab, _ = tip_vortex_strength(cond0, grid)
-    wake = TimeIntegratedWake.from_quasi_steady(
-        psi0, dpsi, turns, nb, radius, omega, float(sn["mu"][0]), float(sn["alpha"][0]), float(sn["li0"][0]),
-        gamma=lambda phi: np.interp(np.mod(phi, 2.0 * math.pi), grid, g_tab), scheme=scheme)
-    n_nodes = wake.nodes.shape[1]
-    age = dpsi * np.arange(n_nodes)
-
-    def qs_nodes(idx):
-        pk = psi_k[idx][:, :, None]
-        x, y, z = quasi_steady_wake(pk, age[None, None, :], sn["mu"][idx][:, None, None],
-                                    sn["alpha"][idx][:, None, None], sn["li0"][idx][:, None, None], radius)
+    def qs_nodes(self, idx):
+        sn = self.sn
+        pk = self.psi_k[idx][:, :, None]
+        x, y, z = quasi_steady_wake(pk, self.age[None, None, :], sn["mu"][idx][:, None, None],
+                                    sn["alpha"][idx][:, None, None], sn["li0"][idx][:, None, None], self.radius)
         return np.stack([x, y, z], axis=-1)
 
-    ti_parts: list[list] = [[] for _ in range(n_int)]
-    qs_parts: list[list] = [[] for _ in range(n_int)]
-    snaps = []
-    buf_idx, buf_nodes, buf_gam = [], [], []
-
-    def flush():
-        if not buf_idx:
+    def flush(self):
+        if not self.buf_idx:
             return
-        idx = np.array(buf_idx)
-        nodes = np.stack(buf_nodes)
-        gam = np.stack(buf_gam)
-        nq = qs_nodes(idx)
+        idx = np.array(self.buf_idx)
+        nodes = np.stack(self.buf_nodes)
+        gam = np.stack(self.buf_gam)
+        nq = self.qs_nodes(idx)
+        m_int, n_int, psi_n, age = self.m_int, self.n_int, self.psi_n, self.age
         for j in np.unique(np.minimum(idx // m_int, n_int - 1)):
             sel = np.minimum(idx // m_int, n_int - 1) == j
-            ti_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nodes[sel], gam[sel], age, radius, a0, x_min,
-                                                    min_age))
-            qs_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nq[sel], gam[sel], age, radius, a0, x_min,
-                                                    min_age))
-        buf_idx.clear()
-        buf_nodes.clear()
-        buf_gam.clear()
+            self.ti_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nodes[sel], gam[sel], age, self.radius,
+                                                         self.a0, self.x_min, self.min_age))
+            self.qs_parts[j].append(_all_blade_crossings(psi_n[idx[sel]], nq[sel], gam[sel], age, self.radius,
+                                                         self.a0, self.x_min, self.min_age))
+        self.buf_idx.clear()
+        self.buf_nodes.clear()
+        self.buf_gam.clear()
 
-    def record(n):
+    def record(self, n):
+        wake, sn, t_n = self.wake, self.sn, self.t_n
         # steps 0 .. n_steps - 1 are measured (interval j = steps j*m .. (j+1)*m - 1)
-        if n < n_steps:
-            buf_idx.append(n)
-            buf_nodes.append(wake.nodes.copy())
-            buf_gam.append(wake.gamma.copy())
-            if len(buf_idx) >= chunk:
-                flush()
-        if n % m_snap == 0 or n == n_steps:
+        if n < self.n_steps:
+            self.buf_idx.append(n)
+            self.buf_nodes.append(wake.nodes.copy())
+            self.buf_gam.append(wake.gamma.copy())
+            if len(self.buf_idx) >= self.chunk:
+                self.flush()
+        if n % self.m_snap == 0 or n == self.n_steps:
+            t, y = np.asarray(self.sim.t, dtype=float), self.sim.y
             th = float(sn["theta_b"][n])
-            gam_fp = th - math.atan2(float(np.interp(t_n[n], t, col["w"])), float(np.interp(t_n[n], t, col["u"])))
-            snaps.append(WakeSnapshot(
-                t=float(t_n[n]), revolution=n / steps_per_rev, psi=float(psi_n[n]), nodes=wake.nodes.copy(),
-                nodes_qs=qs_nodes(np.array([n]))[0], alpha_tpp=float(sn["alpha"][n]), theta_b=th,
-                tpp_pitch=th + aircraft.airframe.shaft_tilt + float(sn["a1"][n]), flight_path=gam_fp,
-                mu=float(sn["mu"][n]), ct=float(sn["ct"][n])))
-
-    record(0)
-    for n in range(n_steps):
-        wake.step(v_h[n], float(sh["li0"][n]), float(sh["lam"][n]), float(sh["mu"][n]),
-                  tpp_angular_velocity=w_h[n], new_gamma=gam_new[n + 1])
-        record(n + 1)
-    flush()
-
-    mid = at(t[0] + dt_w * (m_int * (np.arange(n_int) + 0.5)))
-    return ManeuverWake(
-        t_start=t[0] + dt_w * m_int * np.arange(n_int), t_end=t[0] + dt_w * m_int * (np.arange(n_int) + 1),
-        alpha_tpp=mid["alpha"], mu=mid["mu"], ct=mid["ct"], theta_b=mid["theta_b"],
-        ti=[_report(_concat(p), dpsi, radius, a0) for p in ti_parts],
-        qs=[_report(_concat(p), dpsi, radius, a0) for p in qs_parts],
-        snapshots=snaps, n_clamped=n_clamped, n_steps=n_steps, dpsi=dpsi, turns=turns,
-        interval_revs=m_int / steps_per_rev, lateral=lateral, scheme=scheme)
+            gam_fp = th - math.atan2(float(np.interp(t_n[n], t, y[:, 1])), float(np.interp(t_n[n], t, y[:, 0])))
+            self.snaps.append(WakeSnapshot(
+                t=float(t_n[n]), revolution=n / self.steps_per_rev, psi=float(self.psi_n[n]),
+                nodes=wake.nodes.copy(), nodes_qs=self.qs_nodes(np.array([n]))[0], alpha_tpp=float(sn["alpha"][n]),
+                theta_b=th, tpp_pitch=th + self.aircraft.airframe.shaft_tilt + float(sn["a1"][n]),
+                flight_path=gam_fp, mu=float(sn["mu"][n]), ct=float(sn["ct"][n])))
 
 
 @dataclass
@@ -495,6 +541,8 @@ def _induced_batch(points, starts, ends, gamma, core_radius, vatistas_n, backend
     return vatistas_segments_batched(points, starts, ends, gamma, core_radius, vatistas_n, backend)
 
 
+# 109 lines, 39 of them its docstring (each argument with its units): the set-up and one loop over the wake steps (the
+# batches are _InducedInflow's, the loads _blade_loads').
 def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-integrated", lateral=True,
                          scheme="heun", chunk=120, t_end=None, executor=None) -> ManeuverBladeLoads:
     """Non-periodic high-frequency loads of every blade through a simulated manoeuvre (seed §3.3, §4.4.2).
@@ -536,9 +584,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
     -------
     ManeuverBladeLoads
     """
-    from tablegen.rotor.loads import strip_loads
-    from tablegen.wake.geometry import filament_segments
-    from tablegen.wake.loads import CORE_RADIUS_CHORDS, WakeOptions, indicial_section_loads
+    from tablegen.wake.loads import CORE_RADIUS_CHORDS, WakeOptions
     from tablegen.wake.strength import tip_vortex_strength
 
     if wake not in ("time-integrated", "quasi-steady"):
@@ -549,7 +595,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
     check_wake_resolution(turns, dpsi)
     m_node = max(1, round(options.wake_dpsi / dpsi))
     rotor = aircraft.rotor
-    nb, radius, omega, a0 = rotor.n_blades, rotor.radius, rotor.omega, float(rotor.precone)
+    nb, radius, omega = rotor.n_blades, rotor.radius, rotor.omega
     t = np.asarray(sim.t, dtype=float)
     t_stop = t[-1] if t_end is None else min(float(t_end), t[-1])
     dt_w = dpsi / omega
@@ -558,16 +604,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
         raise InputRangeError(f"wake: the simulation ({t_stop - t[0]:.3f} s) is shorter than 4 wake steps")
     t_n = t[0] + dt_w * np.arange(n_steps + 1)
     t_h = t_n[:-1] + 0.5 * dt_w
-    a1dot, b1dot = _rates(sim)
-    series = {"u": sim.y[:, 0], "w": sim.y[:, 1], "q": sim.y[:, 2], "a1": sim.a1, "b1": sim.b1, "a1dot": a1dot,
-              "b1dot": b1dot, "mu": sim.mu, "alpha": sim.alpha_tpp, "ct": sim.ct, "lam": sim.lambda_tpp}
-
-    def at(times):
-        return {k: np.interp(times, t, v) for k, v in series.items()}
-
-    sn, sh = at(t_n), at(t_h)
-    for s in (sn, sh):
-        s["li0"] = np.maximum(s["lam"] + s["mu"] * np.tan(s["alpha"]), 0.0)  # D.16
+    sn, sh, _ = _step_states(sim, t, t_n, t_h)
     psi_n = dpsi * np.arange(n_steps + 1)
     psi_k = psi_n[:, None] + 2.0 * math.pi * np.arange(nb)[None, :] / nb  # (n, nb)
     cond, clamped = _clamped_condition(aircraft, sn["mu"][:, None], sn["alpha"][:, None], sn["ct"][:, None], rho)
@@ -578,24 +615,10 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
     if wake == "time-integrated":
         v_h, w_h = tpp_kinematics(aircraft, sh["u"], sh["w"], sh["q"], sh["a1"], sh["b1"], sh["a1dot"],
                                   sh["b1dot"], lateral=lateral)
-        cond0, _ = _clamped_condition(aircraft, sn["mu"][0], sn["alpha"][0], sn["ct"][0], rho)
-        grid = np.linspace(0.0, 2.0 * math.pi, 721)
-        g_tab, _ = tip_vortex_strength(cond0, grid)
-        tiw = TimeIntegratedWake.from_quasi_steady(
-            0.0, dpsi, turns, nb, radius, omega, float(sn["mu"][0]), float(sn["alpha"][0]), float(sn["li0"][0]),
-            gamma=lambda phi: np.interp(np.mod(phi, 2.0 * math.pi), grid, g_tab), scheme=scheme)
+        tiw = _starting_wake(aircraft, sn, rho, 0.0, dpsi, turns, scheme)
     rc = CORE_RADIUS_CHORDS * rotor.chord if options.core_radius is None else options.core_radius
-    zc = -(1.0 - x) * radius * math.sin(a0)
-    lam_w = np.empty((n_steps + 1, nb, x.size))
+    inflow = _InducedInflow(aircraft, x, (n_steps + 1, nb, x.size), psi_k, rc, options, executor)
     buf_n, buf_nodes, buf_gam = [], [], []
-    pending = []  # (steps, future) of the batches in the executor, the oldest first
-
-    def collect(keep):
-        """The oldest batches' results into lam_w, until at most ``keep`` are in flight (their inputs, about
-        10 MB a batch, are held until then)."""
-        while len(pending) > keep:
-            idx, fut = pending.pop(0)
-            lam_w[idx] = (-fut.result()[..., 2] / rotor.tip_speed).reshape(idx.size, nb, x.size)
 
     def flush():
         if not buf_n:
@@ -611,18 +634,7 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
             nodes = np.stack([xq, yq, zq], -1)
             cb = cond_at(cond, idx, extra_axis=True)
             gam = np.asarray(tip_vortex_strength(cb, np.mod(pk - age[None, None, sel], 2 * math.pi))[0])
-        st, en, sg = filament_segments(nodes, gam)
-        bsz = idx.size
-        pk = psi_k[idx][:, :, None]
-        pts = np.stack(np.broadcast_arrays(x * radius * np.cos(pk), x * radius * np.sin(pk),
-                                           np.broadcast_to(zc, (bsz, nb, x.size))), -1)
-        job = (pts.reshape(bsz, nb * x.size, 3), st.reshape(bsz, -1, 3), en.reshape(bsz, -1, 3), sg.reshape(bsz, -1),
-               rc, options.vatistas_n, options.backend)
-        if executor is None:
-            lam_w[idx] = (-_induced_batch(*job)[..., 2] / rotor.tip_speed).reshape(bsz, nb, x.size)
-        else:
-            pending.append((idx, executor.submit(_induced_batch, *job)))
-            collect(MAX_BATCHES_IN_FLIGHT)
+        inflow.add(idx, nodes, gam)
         buf_n.clear()
         buf_nodes.clear()
         buf_gam.clear()
@@ -638,7 +650,18 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
         if len(buf_n) >= chunk:
             flush()
     flush()
-    collect(0)
+    lam_w = inflow.result()
+    return _blade_loads(rotor, rho, x, cond, clamped, psi_k, lam_w, t_n, dt_w, dpsi, wake, options)
+
+
+def _blade_loads(rotor, rho, x, cond, clamped, psi_k, lam_w, t_n, dt_w, dpsi, wake, options) -> ManeuverBladeLoads:
+    """Strip theory (App. E) on the wake-induced inflow ``lam_w`` and the Leishman-Beddoes indicial recursion
+    (eqs. 3.48-3.51) along time, of :func:`maneuver_blade_loads`."""
+    from tablegen.rotor.loads import strip_loads
+    from tablegen.wake.loads import indicial_section_loads
+
+    radius, a0 = rotor.radius, float(rotor.precone)
+    n_steps, nb = psi_k.shape[0] - 1, psi_k.shape[1]
     common = {"rho": rho, "chord": rotor.chord, "lift_slope": rotor.lift_slope,
               "drag_coefficient": rotor.drag_coefficient, "omega": rotor.omega, "radius": radius,
               "mu": np.asarray(cond.mu)[:, :, None], "theta0": np.asarray(cond.theta0)[:, :, None],
@@ -657,6 +680,52 @@ def maneuver_blade_loads(aircraft, sim, rho, x, options=None, *, wake="time-inte
                               np.broadcast_to(np.asarray(lf.lift), shape).copy(),
                               np.broadcast_to(np.asarray(lf.drag), shape).copy(), lam_w, wake,
                               int(np.count_nonzero(clamped)), options)
+
+
+class _InducedInflow:
+    """The wake-induced inflow at the blades' control points of :func:`maneuver_blade_loads`, batch by batch of
+    wake steps: Biot-Savart with the Vatistas core (seed eqs. 3.46-3.47) here or in ``executor`` (at most
+    :data:`MAX_BATCHES_IN_FLIGHT` batches queued there)."""
+
+    def __init__(self, aircraft, x, shape, psi_k, core_radius, options, executor):
+        rotor = aircraft.rotor
+        self.x, self.psi_k, self.rc, self.options, self.executor = x, psi_k, core_radius, options, executor
+        self.radius, self.tip_speed = rotor.radius, rotor.tip_speed
+        self.zc = -(1.0 - x) * rotor.radius * math.sin(float(rotor.precone))
+        self.lam_w = np.empty(shape)
+        self.pending = []  # (steps, future) of the batches in the executor, the oldest first
+
+    def collect(self, keep):
+        """The oldest batches' results into lam_w, until at most ``keep`` are in flight (their inputs, about
+        10 MB a batch, are held until then)."""
+        nb, n_x = self.lam_w.shape[1:]
+        while len(self.pending) > keep:
+            idx, fut = self.pending.pop(0)
+            self.lam_w[idx] = (-fut.result()[..., 2] / self.tip_speed).reshape(idx.size, nb, n_x)
+
+    def add(self, idx, nodes, gam):
+        """The inflow at wake steps ``idx`` (B,) from the wake nodes (B, nb, n_nodes, 3) and circulations."""
+        from tablegen.wake.geometry import filament_segments
+
+        x, radius, options = self.x, self.radius, self.options
+        nb = self.lam_w.shape[1]
+        st, en, sg = filament_segments(nodes, gam)
+        bsz = idx.size
+        pk = self.psi_k[idx][:, :, None]
+        pts = np.stack(np.broadcast_arrays(x * radius * np.cos(pk), x * radius * np.sin(pk),
+                                           np.broadcast_to(self.zc, (bsz, nb, x.size))), -1)
+        job = (pts.reshape(bsz, nb * x.size, 3), st.reshape(bsz, -1, 3), en.reshape(bsz, -1, 3), sg.reshape(bsz, -1),
+               self.rc, options.vatistas_n, options.backend)
+        if self.executor is None:
+            self.lam_w[idx] = (-_induced_batch(*job)[..., 2] / self.tip_speed).reshape(bsz, nb, x.size)
+        else:
+            self.pending.append((idx, self.executor.submit(_induced_batch, *job)))
+            self.collect(MAX_BATCHES_IN_FLIGHT)
+
+    def result(self) -> np.ndarray:
+        """Every batch's inflow (n_steps + 1, nb, n_x) [-], the executor's collected."""
+        self.collect(0)
+        return self.lam_w
 
 
 def cond_at(cond, index, extra_axis=False):

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 
+# 85 lines, 16 of them its docstring (each argument with its units): one figure, panel after panel.
 def plot_wake(condition, path, options=None, report=None, title=None):
     """Draw the quasi-steady tip-vortex wake of a table point and save it to ``path`` (PNG).
 
@@ -97,6 +98,7 @@ def plot_wake(condition, path, options=None, report=None, title=None):
     return path
 
 
+# 92 lines, 18 of them its docstring (each argument with its units): one figure, panel after panel.
 def plot_maneuver_wake(result, path, aircraft, title=None, max_panels=6):
     """Wake side views at several instants and the miss-distance history of a manoeuvre (seed Fig. 5.16, 4.56).
 
