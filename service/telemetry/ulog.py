@@ -26,7 +26,9 @@ intact file (a format nested in a damaged one stays usable). Two subscriptions c
 different definitions of one format) are decided by the size of the id's first data message, where exactly
 one fits. A definitions message that cannot be read is counted ``bad_definition`` (``bad_parameter`` among
 the parameters) and noted. pyulog's own reader takes over from the first data message: a damaged length byte
-further on is pyulog's to resynchronise (``corrupt``). Limits: a damage that leaves a valid message (a field
+further on is pyulog's to resynchronise (``corrupt``); a message there too short for its fields (pyulog's
+``struct.error``, which ended its whole read: a block of zeros lost the rest of a log) is skipped as the other
+damaged messages are. Limits: a damage that leaves a valid message (a field
 or parameter renamed to another valid name, a value byte, a parameter's type byte turned into an info's) cannot
 be told; a field the reader needs renamed costs its topic (``bad_format``).
 Logged dropouts are counted (``dropout``, one per dropout, their total length in the log notes).
@@ -46,6 +48,7 @@ import contextlib
 import io
 import math
 import re
+import struct
 from collections import Counter
 
 import numpy as np
@@ -66,6 +69,25 @@ def _pyulog():
     except ImportError:
         raise TelemetryError("reading a .ulg needs pyulog: pip install 'qsam[replay]'") from None
     return _ordered(ULog)
+
+
+def _no_struct_error(ULog, name: str):
+    """pyulog's message class ``ULog.<name>`` whose ``struct.error`` on a damaged message is a ``ValueError``
+    (pyulog's data reader then counts the message as corruption and reads on); the class itself where pyulog
+    has none of that name."""
+    cls = getattr(ULog, name, None)
+    if not isinstance(cls, type):
+        return cls
+
+    class Guarded(cls):
+        def __init__(self, *args, **kwargs):
+            try:
+                super().__init__(*args, **kwargs)
+            except struct.error as exc:
+                raise ValueError(f"a damaged {name} message ({exc})") from None
+
+    Guarded.__name__ = Guarded.__qualname__ = cls.__name__
+    return Guarded
 
 
 def _ordered(ULog):
@@ -106,6 +128,15 @@ def _ordered(ULog):
     class _OrderedULog(ULog):
         _MessageData = _Data
         _qsam_guarded = guarded
+        # pyulog's data reader counts an IndexError, KeyError, ValueError or OverflowError of a message as
+        # corruption and reads on; a struct.error (a message too short for its fields) ended the whole read as
+        # if the file ended there: a 4 KiB block of zeros lost the rest of a log (a DROPOUT header of size 0
+        # after it). These classes turn it into a ValueError (:func:`_no_struct_error`).
+        MessageDropout = _no_struct_error(ULog, "MessageDropout")
+        MessageLogging = _no_struct_error(ULog, "MessageLogging")
+        MessageLoggingTagged = _no_struct_error(ULog, "MessageLoggingTagged")
+        _MessageInfo = _no_struct_error(ULog, "_MessageInfo")
+        _MessageParameterDefault = _no_struct_error(ULog, "_MessageParameterDefault")
 
         def __init__(self, log_file, message_name_filter_list=None, *args, data=None, **kwargs):
             self._qsam_order = []
