@@ -8,6 +8,7 @@ is in :mod:`tablegen.build`.
 
 from __future__ import annotations
 
+import errno
 import json
 import sys
 from pathlib import Path
@@ -49,6 +50,11 @@ def _size(n: int) -> str:
     return f"{n} B"  # pragma: no cover
 
 
+#: The errors of a write that fails for want of room (not a bug): one line, the finished work kept.
+_WRITE_ERRNOS = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS")
+                          if hasattr(errno, n))
+
+
 def run(args) -> int:
     from tablegen.build import build_table
     from tablegen.commands.maneuver_noise import max_worker_processes
@@ -73,6 +79,16 @@ def run(args) -> int:
         print(f"tablegen build: interrupted; the finished work is kept in {args.out}.parts/: run the same command "
               "again to resume", file=sys.stderr)  # fmt: skip
         return 130
+    except OSError as exc:
+        if exc.errno not in _WRITE_ERRNOS:
+            raise
+        # a unit file, the manifest or the table that cannot be written (a full disk, a quota, a file-size limit):
+        # one line; the units already written stay in the work folder and the same command resumes from them
+        from tablegen.files import OutputError
+
+        where = exc.filename or f"{args.out}.parts/"
+        raise OutputError(f"--out: cannot write {str(where)!r}: {exc.strerror or exc}; the finished units are kept in "
+                          f"{args.out}.parts/: make room and run the same command again to resume") from None
     if args.json:
         print(json.dumps(s.to_dict()))
         return 0
