@@ -39,7 +39,7 @@ import numpy as np
 from qsam_contract import N_HARMONICS
 from service.advisories import AdvisorySettings, AdvisoryState, may_change, remedy, step
 from service.observers import GroundObserver, observer_geometry, observer_geometry_one
-from service.predictions import LEVELS, Prediction, Predictions, _fast
+from service.predictions import LEVELS, RECORD, Prediction, Predictions, _fast
 from service.propagation import band_metrics, propagate_harmonics
 from service.qsam import QsamModel, TablePoint, map_sample, map_states
 from service.state import REQUIRED
@@ -194,7 +194,8 @@ class Pipeline:
                                                      "on_db": config.thresholds.get(o.name, config.advisory.on_db)})
                          for o in self.observers}  # fmt: skip
         self._on = np.array([self.settings[name].on_db for name in self.names])
-        self._heard = np.array([0.0 if isinstance(o, GroundObserver) else np.nan for o in self.observers])
+        self._heard_list = [0.0 if isinstance(o, GroundObserver) else math.nan for o in self.observers]
+        self._heard = np.array(self._heard_list)
         self.ground_down = None
         if config.propagation.ground != "none" and config.ground_altitude is not None:
             ref_alt = config.reference.altitude if config.reference is not None else 0.0
@@ -215,65 +216,67 @@ class Pipeline:
         """The chain (module docstring) over ``inputs``, continuing the advisory states and the solver's warm
         start of the calls before; ``progress(i, n)`` is told before and after the table read."""
         n, one = len(inputs), inputs.scalar
-        cols, tp, geo = self._stages_one(inputs) if one else self._stages_series(inputs)
-        valid = cols["predicted"]
+        tp, geo, record = self._stages_one(inputs) if one else self._stages_series(inputs)
+        valid = record[:, _PREDICTED] != 0.0
         if progress is not None:
             progress(0, n)
-        ms, outside_env = self._lookup_one(tp, geo) if one and valid[0] else self._lookup_series(cols, geo, valid)
+        if one and valid[0]:
+            ms, record[0, _ENVELOPE] = self._lookup_one(tp, geo)
+        else:
+            ms, record[:, _ENVELOPE] = self._lookup_series(record, geo, valid)
         if progress is not None:
             progress(n, n)
         prop = propagate_harmonics(ms, self.r_ref, geo.distance, self.bpf, self.config.propagation,
                                    image_distance=geo.image_distance if self.ground_down is not None else None)
         met = band_metrics(prop, self.bpf, harmonics=False)  # NaN where no harmonics were read
         levels = {m: getattr(met, m) for m in LEVELS}
-        may_advise = [bool(valid[0]) and not outside_env[0]] if one else valid & ~outside_env
-        t = cols["t"]
-        advisory, events, at = self._advise_series(t, cols, geo, may_advise, levels["bvispl_db"])
-        # heard at t + r / c at a ground point; NaN toward a direction (+ NaN there, + 0 elsewhere: exact)
-        t_heard = (t[:, None] + geo.path_distance / self.config.propagation.speed_of_sound) + self._heard
+        c = self.config.propagation.speed_of_sound
+        if one:
+            advisory, events, at = self._advise_one(inputs.t, tp, geo, bool(valid[0]) and not record[0, _ENVELOPE],
+                                                    levels["bvispl_db"])  # fmt: skip
+            t_heard = np.array([[inputs.t + p / c + h for p, h in zip(geo.path_distance[0].tolist(), self._heard_list,
+                                                                      strict=True)]])  # fmt: skip
+        else:
+            advisory, events, at = self._advise_series(record, geo, valid & (record[:, _ENVELOPE] == 0.0),
+                                                       levels["bvispl_db"])  # fmt: skip
+            t_heard = (record[:, :1] + geo.path_distance / c) + self._heard
+        # (heard at t + r / c at a ground point; NaN toward a direction: + NaN there, + 0 elsewhere, exact)
         return _fast(Predictions, {
-            "t": t, "observers": self.names, "mu": cols["mu"], "alpha_tpp": cols["alpha_tpp"], "ct": cols["ct"],
-            "theta0": cols["theta0"], "B1": cols["B1"], "a1": cols["a1"], "outside_model": cols["outside_model"],
-            "outside_reason": cols["outside_reason"], "outside_envelope": outside_env, "stale": cols["stale"],
-            "predicted": valid, "azimuth": geo.azimuth, "elevation": geo.elevation, "distance": geo.distance,
-            "t_heard": t_heard, "levels": levels, "advisory": advisory, "airspeed": cols["airspeed"],
-            "flight_path": cols["flight_path"], "pitch": cols["pitch"], "q": cols["q"], "events": tuple(events),
-            "event_samples": tuple(at)})  # fmt: skip
+            "observers": self.names, "record": record, "azimuth": geo.azimuth, "elevation": geo.elevation,
+            "distance": geo.distance, "t_heard": t_heard, "levels": levels, "advisory": advisory,
+            "events": tuple(events), "event_samples": tuple(at)})
 
     def _stages_one(self, x: Inputs):
-        """Stages 1-2 of one sample on Python floats (the fast path): ``(columns of one, TablePoint, geometry)``;
-        the warm start moves on to this sample when its point is finite and it is not stale."""
+        """Stages 1-2 of one sample on Python floats (the fast path): ``(TablePoint, geometry, record (1, 16))``
+        (service/predictions.py's record; the envelope flag is the table read's, later); the warm start moves on
+        to this sample when its point is finite and it is not stale."""
         tp = self._map_one(x)
         geo = self._geometry_one(x, tp)
         good = _finite(tp.mu, tp.alpha_tpp, tp.ct) and tp.ct > 0
         if good and not x.stale:
             self._last = tp
-        vals = np.array([[x.t, tp.mu, tp.alpha_tpp, tp.ct, tp.theta0, tp.B1, tp.a1, _float(x.airspeed),
-                          _float(x.flight_path), _float(x.theta), _float(x.q)]])  # fmt: skip
-        flags = np.array([[tp.outside_model, x.stale, good and not tp.outside_model and not x.stale]])
-        cols = {f: vals[:, j] for j, f in enumerate(_ONE_FLOATS)}
-        cols.update(outside_model=flags[:, 0], stale=flags[:, 1], predicted=flags[:, 2],
-                    outside_reason=np.array([tp.outside_reason], dtype=np.int64))
-        return cols, tp, geo
+        record = np.array([[x.t, tp.mu, tp.alpha_tpp, tp.ct, tp.theta0, tp.B1, tp.a1, _float(x.airspeed),
+                            _float(x.flight_path), _float(x.theta), _float(x.q), tp.outside_reason, tp.outside_model,
+                            False, x.stale, good and not tp.outside_model and not x.stale]], dtype=float)  # fmt: skip
+        return tp, geo, record
 
     def _stages_series(self, x: Inputs):
-        """Stages 1-2 of a series, vectorised: ``(columns (n,), TablePoint of arrays, geometry)``; the warm start
-        moves on to its last sample with a finite point that is not stale."""
+        """Stages 1-2 of a series, vectorised: as :meth:`_stages_one` with arrays; the warm start moves on to its
+        last sample with a finite point that is not stale."""
         n = len(x)
         tp = self._map_series(x)
         geo = self._geometry_series(x, tp)
-        cols = {f: np.asarray(getattr(tp, f), float) for f in _CARRIED}
-        cols.update(t=np.asarray(x.t, float), outside_model=np.asarray(tp.outside_model, bool),
-                    outside_reason=np.asarray(tp.outside_reason, np.int64), stale=np.asarray(x.stale, bool),
-                    airspeed=_col(x.airspeed, n), flight_path=_col(x.flight_path, n), pitch=_col(x.theta, n),
-                    q=_col(x.q, n))  # fmt: skip
-        mu, ct = cols["mu"], cols["ct"]
+        mu, alpha, ct = (np.asarray(getattr(tp, f), float) for f in ("mu", "alpha_tpp", "ct"))
+        outside_model, stale = np.asarray(tp.outside_model, bool), np.asarray(x.stale, bool)
         with np.errstate(invalid="ignore"):
-            good = np.isfinite(mu) & np.isfinite(cols["alpha_tpp"]) & np.isfinite(ct) & (ct > 0)
-        cols["predicted"] = good & ~cols["outside_model"] & ~cols["stale"]
-        if (ok := np.nonzero(good & ~cols["stale"])[0]).size:
+            good = np.isfinite(mu) & np.isfinite(alpha) & np.isfinite(ct) & (ct > 0)
+        record = np.column_stack([np.asarray(x.t, float), *(np.asarray(getattr(tp, f), float) for f in _CARRIED),
+                                  *(_col(v, n) for v in (x.airspeed, x.flight_path, x.theta, x.q)),
+                                  np.asarray(tp.outside_reason, float), outside_model, np.zeros(n), stale,
+                                  good & ~outside_model & ~stale]).astype(float, copy=False)  # fmt: skip
+        if (ok := np.nonzero(good & ~stale)[0]).size:
             self._last = TablePoint(**{f: getattr(tp, f)[ok[-1]] for f in _TABLE_POINT_FIELDS})
-        return cols, tp, geo
+        return tp, geo, record
 
     def _map_series(self, x: Inputs) -> TablePoint:
         guess = None
@@ -301,7 +304,7 @@ class Pipeline:
 
     def _lookup_one(self, tp, geo):
         """The harmonics toward every observer at one valid state: ``(mean squares (1, k, 40) [Pa^2],
-        outside_envelope (1,))``; NaN toward an observer without a direction."""
+        outside_envelope)``; NaN toward an observer without a direction."""
         az, el = geo.azimuth[0], geo.elevation[0]
         ok = np.isfinite(az) & np.isfinite(el)
         outside = False
@@ -314,9 +317,9 @@ class Pipeline:
                 look = self.table.harmonics(tp.mu, tp.alpha_tpp, tp.ct, az[ok], el[ok])
                 ms[ok] = look.values
                 outside = bool(look.outside_envelope)
-        return ms[None], np.array([outside])
+        return ms[None], outside
 
-    def _lookup_series(self, cols, geo, valid):
+    def _lookup_series(self, record, geo, valid):
         """The table read for all ``valid`` samples at once (samples in the same grid cell together):
         ``(mean squares (n, k, 40) [Pa^2], outside_envelope (n,))``, NaN where not valid."""
         n, k = len(valid), len(self.names)
@@ -327,25 +330,26 @@ class Pipeline:
         if rows.size:
             idx = self.table.directions(np.where(dir_ok[rows], geo.azimuth[rows], 0.0),
                                         np.where(dir_ok[rows], geo.elevation[rows], 0.0))  # fmt: skip
-            vals, out_env, _ = self.table.harmonics_series(cols["mu"][rows], cols["alpha_tpp"][rows], cols["ct"][rows],
-                                                           idx)  # fmt: skip
+            vals, out_env, _ = self.table.harmonics_series(record[rows, 1], record[rows, 2], record[rows, 3], idx)
             vals[~dir_ok[rows]] = np.nan
             ms[rows] = vals
             outside_env[rows] = out_env
         return ms, outside_env
 
-    def _advise_series(self, t, cols, geo, may_advise, bvispl):
+    def _advise_one(self, t, tp, geo, may_advise: bool, bvispl):
+        """:meth:`_advise_series` of one sample, on its Python floats."""
+        events = self._advise(t, tp.mu, tp.alpha_tpp, tp.ct, geo, 0, bvispl[0]) if may_advise else []
+        return np.array([" | ".join(self.active_advisories())], dtype=object), events, [0] * len(events)
+
+    def _advise_series(self, record, geo, may_advise, bvispl):
         """The advisories stepped sample by sample where ``may_advise`` (levels inside the table's grid):
         ``(advisory text per sample, events, the sample of each event)``."""
-        n = len(t)
-        advisory = np.array([""], dtype=object) if n == 1 else np.full(n, "", dtype=object)
+        n = record.shape[0]
+        advisory = np.full(n, "", dtype=object)
         events, at = [], []
         current = " | ".join(self.active_advisories())
-        if n == 1:  # one sample: _advise checks each observer itself (advisories.may_change)
-            maybe = (True,)
-        else:
-            maybe = np.any(np.nan_to_num(bvispl, nan=-np.inf) >= self._on[None, :], axis=1)
-        mu, alpha, ct = cols["mu"], cols["alpha_tpp"], cols["ct"]
+        maybe = np.any(np.nan_to_num(bvispl, nan=-np.inf) >= self._on[None, :], axis=1)
+        t, mu, alpha, ct = (record[:, j] for j in range(4))
         for i in range(n):
             if not maybe[i] and not current:  # nothing active and nothing loud: no advisory can change
                 continue
@@ -413,8 +417,10 @@ class Pipeline:
 
 #: TablePoint fields the predictions carry.
 _CARRIED = ("mu", "alpha_tpp", "ct", "theta0", "B1", "a1")
-#: The float columns of one sample, in _stages_one's order.
-_ONE_FLOATS = ("t", *_CARRIED, "airspeed", "flight_path", "pitch", "q")
+_ENVELOPE, _PREDICTED = RECORD.index("outside_envelope"), RECORD.index("predicted")
+# the order the stages fill the record in
+assert RECORD == ("t", *_CARRIED, "airspeed", "flight_path", "pitch", "q", "outside_reason", "outside_model",
+                  "outside_envelope", "stale", "predicted")
 _TABLE_POINT_FIELDS = tuple(TablePoint.__dataclass_fields__)
 
 

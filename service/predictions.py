@@ -22,59 +22,86 @@ from qsam_contract import METRICS
 
 #: Metrics per observer in the predictions (the contract's four levels).
 LEVELS = METRICS
+#: The per-sample values of :class:`Predictions`, the columns of its ``record`` block, in this order: the
+#: numbers, the reason bits, then the flags (0 or 1).
+NUMBERS = ("t", "mu", "alpha_tpp", "ct", "theta0", "B1", "a1", "airspeed", "flight_path", "pitch", "q")
+FLAGS = ("outside_model", "outside_envelope", "stale", "predicted")
+RECORD = (*NUMBERS, "outside_reason", *FLAGS)
+
+
+class _Column:
+    """A named column of the ``record`` block of :class:`Predictions`: a float view, or a new array of the
+    column's own type (the reason bits as integers, the flags as booleans)."""
+
+    def __init__(self, name: str, dtype=None):
+        self.j, self.dtype = RECORD.index(name), dtype
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        col = obj.__dict__["record"][:, self.j]
+        return col if self.dtype is None else col.astype(self.dtype)
 
 
 @dataclass(frozen=True)
 class Predictions:
     """Predictions over ``n`` samples in time order: arrays (n,) or (n, n_observers).
 
-    ``predicted``: the levels rest on a table point (the sample is not stale, the rotor model represents it and
-    its point is finite); elsewhere the levels are NaN. ``events`` are the advisory changes, ``event_samples``
-    the sample each came at. ``airspeed``, ``flight_path``, ``pitch`` and ``q`` are the state's own values,
-    carried for the outputs.
+    The per-sample values (:data:`RECORD`: the time [s], the Q-SAM state mu, alpha_TPP, C_T, theta0, B1, a1, the
+    state's own airspeed, flight path, pitch and pitch rate carried for the outputs, the ``outside_reason`` bits
+    and the flags) are one (n, 16) float block, ``record``, each column read by its name (``p.mu`` a view,
+    ``p.stale`` booleans, ``p.outside_reason`` integers): a sample's whole record is one row, read at once by
+    ``p[i]``. ``predicted``: the levels rest on a table point (the sample is not stale, the rotor model represents
+    it and its point is finite); elsewhere the levels are NaN. ``events`` are the advisory changes,
+    ``event_samples`` the sample each came at.
     """
 
-    t: np.ndarray
     observers: tuple
-    mu: np.ndarray
-    alpha_tpp: np.ndarray
-    ct: np.ndarray
-    theta0: np.ndarray
-    B1: np.ndarray
-    a1: np.ndarray
-    outside_model: np.ndarray
-    outside_reason: np.ndarray
-    outside_envelope: np.ndarray
-    stale: np.ndarray
-    predicted: np.ndarray
+    record: np.ndarray
     azimuth: np.ndarray
     elevation: np.ndarray
     distance: np.ndarray
     t_heard: np.ndarray
     levels: Mapping
     advisory: np.ndarray
-    airspeed: np.ndarray
-    flight_path: np.ndarray
-    pitch: np.ndarray
-    q: np.ndarray
     events: tuple = ()
     event_samples: tuple = ()
 
+    t = _Column("t")
+    mu = _Column("mu")
+    alpha_tpp = _Column("alpha_tpp")
+    ct = _Column("ct")
+    theta0 = _Column("theta0")
+    B1 = _Column("B1")
+    a1 = _Column("a1")
+    airspeed = _Column("airspeed")
+    flight_path = _Column("flight_path")
+    pitch = _Column("pitch")
+    q = _Column("q")
+    outside_reason = _Column("outside_reason", np.int64)
+    outside_model = _Column("outside_model", bool)
+    outside_envelope = _Column("outside_envelope", bool)
+    stale = _Column("stale", bool)
+    predicted = _Column("predicted", bool)
+
     def __len__(self) -> int:
-        return self.t.size
+        return self.record.shape[0]
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
 
     def __getitem__(self, i: int) -> Prediction:
         """The prediction of sample ``i`` (negative counts from the end)."""
-        n = self.t.shape[0]
+        n = self.record.shape[0]
         if not -n <= i < n:
             raise IndexError(f"sample {i} of {n}")
         if i < 0:
             i += n
         names = self.observers
-        predicted = bool(self.predicted[i])
+        (t, mu, alpha, ct, theta0, B1, a1, airspeed, flight_path, pitch, q, reason, outside_model, outside_envelope,
+         stale, predicted) = self.record[i].tolist()
+        outside_model, outside_envelope, stale, predicted = (x != 0.0 for x in (outside_model, outside_envelope,
+                                                                               stale, predicted))  # fmt: skip
         levels = {}
         if predicted:
             lv = self.levels
@@ -88,13 +115,11 @@ class Predictions:
         if self.events:
             events = tuple(ev for ev, j in zip(self.events, self.event_samples, strict=True) if j == i)
         return _fast(Prediction, {
-            "t": self.t.item(i), "observers": names, "mu": self.mu.item(i), "alpha_tpp": self.alpha_tpp.item(i),
-            "ct": self.ct.item(i), "theta0": self.theta0.item(i), "B1": self.B1.item(i), "a1": self.a1.item(i),
-            "outside_model": bool(self.outside_model[i]), "outside_reason": int(self.outside_reason[i]),
-            "outside_envelope": bool(self.outside_envelope[i]), "stale": bool(self.stale[i]), "predicted": predicted,
-            "levels": levels, "geometry": dict(zip(names, geo, strict=True)), "advisory": str(self.advisory[i]),
-            "events": events, "airspeed": self.airspeed.item(i), "flight_path": self.flight_path.item(i),
-            "pitch": self.pitch.item(i), "q": self.q.item(i)})  # fmt: skip
+            "t": t, "observers": names, "mu": mu, "alpha_tpp": alpha, "ct": ct, "theta0": theta0, "B1": B1,
+            "a1": a1, "outside_model": outside_model, "outside_reason": int(reason),
+            "outside_envelope": outside_envelope, "stale": stale, "predicted": predicted, "levels": levels,
+            "geometry": dict(zip(names, geo, strict=True)), "advisory": str(self.advisory[i]), "events": events,
+            "airspeed": airspeed, "flight_path": flight_path, "pitch": pitch, "q": q})  # fmt: skip
 
 
 def _fast(cls, values: dict):
