@@ -234,7 +234,8 @@ def build_table(
     out = Path(out)
     _check_out(out)
     _h5py()
-    parts = out.with_name(out.name + PARTS_SUFFIX)
+    real = Path(os.path.realpath(out))  # the work folder and its lock of the file itself: a symlink to an output
+    parts = real.with_name(real.name + PARTS_SUFFIX)  # being built shares that build's lock (and is refused)
     want = _manifest(aircraft_text, grid)
     _check_existing(out, parts, force)
     client = dask_client(scheduler) if scheduler else None

@@ -116,6 +116,9 @@ _CHECK_KEYS = {"points", "seed", "cell_centres", "directions"}
 #: Largest number of check points and of directions per check point.
 MAX_CHECK_POINTS = 100_000
 MAX_CHECK_DIRECTIONS = 10_000
+#: Largest number of check points x directions (10 MB of float64 per array of the check; a default-grid build's
+#: check is 400 x 100).
+MAX_CHECK_DIRECTION_STATES = 1_000_000
 _AXES_KEYS = {"mu", "alpha_tpp_deg", "alpha_offset_deg", "ridge_cap_deg", "ct", "ct_over_nominal"}
 _ATM_KEYS = {"altitude_m", "isa_dt"}
 #: [point] keys: PointSettings fields given as themselves ("wake" is the [point.wake] table).
@@ -240,6 +243,9 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise InputRangeError(f"{where}: description: {description!r}; expected a string")
+    for key, v in (("name", name), ("description", description)):  # stored as HDF5 strings: no NUL, no control
+        if any(ord(ch) < 32 and ch not in "\t" for ch in v) or "\x7f" in v:
+            raise InputRangeError(f"{where}: {key}: {v!r}; expected text without control characters")
     axes = data.get("axes")
     if not isinstance(axes, dict):
         raise InputRangeError(f"{where}: [axes] missing; expected a table with mu, alpha_tpp_deg and ct or "
@@ -270,11 +276,16 @@ def load_grid(path: str | Path, aircraft: Aircraft) -> Grid:
     _unknown(f"{where}: [table]", table_tab, _TABLE_KEYS)
     source_harmonics = _typed(f"{where}: table.source_harmonics", table_tab.get("source_harmonics", False), False)
     check = _check_spec(where, data["check"]) if "check" in data else None
-    if check is not None and check.cell_centres:
-        n_cells = math.prod(max(n - 1, 1) for n in (mu.size, alpha.size, ct.size))
+    if check is not None:
+        n_cells = math.prod(max(n - 1, 1) for n in (mu.size, alpha.size, ct.size)) if check.cell_centres else 0
         if n_cells + check.points > MAX_CHECK_POINTS:
             raise InputRangeError(f"{where}: check: {n_cells} cell centres + {check.points} points; expected at "
                                   f"most {MAX_CHECK_POINTS} check points")  # fmt: skip
+        n_dirs = (n_cells + check.points) * check.directions
+        if n_dirs > MAX_CHECK_DIRECTION_STATES:
+            raise InputRangeError(f"{where}: check: {n_cells + check.points} check points x {check.directions} "
+                                  f"directions = {n_dirs}; expected at most {MAX_CHECK_DIRECTION_STATES} (the "
+                                  "check's arrays and its direct points grow with it)")  # fmt: skip
     return Grid(name, str(p), text, mu, alpha, ct, float(alt), float(dt), rho, c, ct0, settings, description,
                 bool(source_harmonics), check, cap)  # fmt: skip
 

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from tablegen.cli import main
+from tablegen.errors import InputRangeError
 
 h5py = pytest.importorskip("h5py", reason="h5py (extra 'table') is needed to read the tables")
 
@@ -477,3 +478,49 @@ def test_without_tqdm_progress_is_a_plain_counter_line(monkeypatch, capsys):
     bar.close()
     line = capsys.readouterr().err.strip()
     assert line.startswith("tablegen build: 8/12 points, ") and "points/h, ETA " in line and line.endswith(" s")
+
+
+def test_a_symlink_to_an_output_being_built_shares_its_lock(tiny, tmp_path):
+    """Issue 17 class 2 (rerun): `--out l.h5 --force` with l.h5 -> u.h5 while a build of u.h5 holds its work
+    folder's lock is refused (the work folder and lock are those of the file the link names), and nothing of
+    that build is deleted."""
+    import fcntl
+
+    from tablegen.parts import LOCK, PARTS_SUFFIX
+
+    gpath, _, _ = tiny
+    real = tmp_path / "u.h5"
+    link = tmp_path / "l.h5"
+    link.symlink_to(real.name)
+    parts = tmp_path / ("u.h5" + PARTS_SUFFIX)
+    parts.mkdir()
+    (parts / "keep.npz").write_bytes(b"finished work of the other build")
+    fd = os.open(parts / LOCK, os.O_RDWR | os.O_CREAT)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another build holds it
+        cp = run_build("--grid", gpath, "--out", link, "--workers", "1", "--force")[0]
+    finally:
+        os.close(fd)
+    assert cp.returncode == 2 and "Traceback" not in cp.stderr, cp.stderr
+    assert (parts / "keep.npz").read_bytes() == b"finished work of the other build"
+    assert not (tmp_path / ("l.h5" + PARTS_SUFFIX)).exists()
+
+
+def test_check_points_times_directions_are_bounded_up_front(tmp_path, bell):
+    from tablegen.grid import MAX_CHECK_DIRECTION_STATES, load_grid
+
+    g = grid_file(tmp_path, TINY + "[check]\npoints = 100000\ndirections = 10000\n")
+    with pytest.raises(InputRangeError) as e:
+        load_grid(g, bell)
+    assert f"expected at most {MAX_CHECK_DIRECTION_STATES}" in str(e.value) and "directions" in str(e.value)
+
+
+@pytest.mark.parametrize("key", ["name", "description"])
+def test_a_grid_name_with_a_nul_is_refused_before_the_work(tmp_path, bell, key):
+    from tablegen.grid import load_grid
+
+    g = grid_file(tmp_path, f'{key} = "a\\u0000b"\n' + TINY.replace('name = "tiny"\n', "") if key == "name" else
+                  TINY.replace('name = "tiny"\n', f'name = "tiny"\n{key} = "a\\u0000b"\n'))
+    with pytest.raises(InputRangeError) as e:
+        load_grid(g, bell)
+    assert f"{key}:" in str(e.value) and "control characters" in str(e.value)
