@@ -224,6 +224,12 @@ def _observer(i, raw, ref):
     raise ConfigError(f"{where}.kind: {kind!r}; expected \"direction\" or \"ground\"")
 
 
+def observer_column(name: str) -> str:
+    """An observer's name as its CSV column prefix: lower case, runs of other characters as one "_" (the rule of
+    service.links.csv_sink.column_name, which uses this one)."""
+    return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_") or "observer"
+
+
 def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     """Validate a parsed service configuration (see the module docstring)."""
     unknown = set(data) - set(_SECTIONS) - {"observers"}
@@ -249,6 +255,11 @@ def service_config_from_dict(data: dict, path: str = "") -> ServiceConfig:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ConfigError(f"observers: duplicate name(s) {dup}; expected unique names")
+    cols = [observer_column(n) for n in names]
+    same = sorted({n for n, c in zip(names, cols, strict=True) if cols.count(c) > 1})
+    if same:
+        raise ConfigError(f"observers: names {same} give the same CSV column prefix {observer_column(same[0])!r}; "
+                          "expected names that differ in their letters or digits")  # fmt: skip
     advisory = _advisories(data)
     thresholds = {}
     for i, o in enumerate(raw_obs):

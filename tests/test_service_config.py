@@ -79,3 +79,17 @@ def test_missing_or_broken_file(tmp_path):
     bad.write_text("[table\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_service_config(bad)
+
+
+def test_two_observers_with_the_same_csv_column_prefix_are_refused():
+    """Issue 17 class 6 (rerun): "horizon ahead" and "horizon-ahead" gave duplicate CSV columns, exit 0."""
+    from service.config import ConfigError, service_config_from_dict
+    from service.links.csv_sink import column_name
+
+    data = {"table": {"path": "t.h5", "aircraft": "Bell 206B-3"},
+            "observers": [{"name": "horizon ahead", "kind": "direction", "azimuth_deg": 0.0, "elevation_deg": 0.0},
+                          {"name": "horizon-ahead", "kind": "direction", "azimuth_deg": 10.0, "elevation_deg": 0.0}]}
+    assert column_name("horizon ahead") == column_name("horizon-ahead") == "horizon_ahead"
+    with pytest.raises(ConfigError) as e:
+        service_config_from_dict(data)
+    assert "same CSV column prefix 'horizon_ahead'" in str(e.value) and "\n" not in str(e.value)

@@ -20,10 +20,10 @@ from __future__ import annotations
 import csv
 import math
 import os
-import re
 import time
 from pathlib import Path
 
+from service.config import observer_column
 from service.predictions import LEVELS
 from service.qsam import describe_reasons
 
@@ -35,8 +35,9 @@ OBSERVER_COLUMNS = ("oaspl_db", "lf_db", "bvispl_db", "oaspl_dba", "azimuth_deg"
 
 
 def column_name(observer: str) -> str:
-    """An observer's name as a CSV column prefix: lower case, [a-z0-9_]."""
-    return re.sub(r"[^a-z0-9]+", "_", observer.lower()).strip("_") or "observer"
+    """An observer's name as a CSV column prefix: lower case, [a-z0-9_] (service.config.observer_column, which
+    also refuses two observers with the same prefix)."""
+    return observer_column(observer)
 
 
 def header(observers) -> list[str]:
