@@ -86,8 +86,7 @@ def descent_sweep(aircraft, airspeed, descents, settings=None, rho=1.225):
 
 
 def plot_sweep(descents_deg, result, path, airspeed_kt):
-    """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10). ``path``: a file
-    name, or a checked output (:class:`tablegen.files.Output`, written beside its target and renamed)."""
+    """Plot BVISPL vs descent angle for the three microphones (like seed Fig. 4.6, 4.8, 4.10) to ``path``."""
     from tablegen.plotting import pyplot
 
     plt = pyplot()
@@ -108,11 +107,7 @@ def plot_sweep(descents_deg, result, path, airspeed_kt):
                  "quasi-steady prescribed wake", fontsize=11)
     fig.tight_layout()
     try:
-        if hasattr(path, "writing"):
-            with path.writing() as target:
-                fig.savefig(target, dpi=110)
-        else:
-            fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=110)
     finally:
         plt.close(fig)
 
@@ -135,35 +130,17 @@ def _parser() -> argparse.ArgumentParser:
                    help="inflow of the low-frequency loads (also the baseline of the bvi source)")
     p.add_argument("--plot", metavar="FILE.png")
     p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_run)
     return p
 
 
 def main(argv=None) -> int:
-    """The command line, as ``tablegen``'s: every input and output checked before the work (the plot as every
-    output, tablegen.files), and a problem the user can cause one line on stderr with exit code 2."""
-    from tablegen.errors import UserError, one_line_warnings
-    from tablegen.files import arg_options, guarded_stdout, parse_guarded, path_error_line
+    """The command line, as ``tablegen``'s (:func:`tablegen.files.run_command`): every input and output checked
+    before the work (the plot as every output, tablegen.files), and a problem the user can cause one line on
+    stderr with exit code 2."""
+    from tablegen.files import run_command
 
-    parser = _parser()
-    args = parse_guarded(parser, argv, PROG)
-    if isinstance(args, int):
-        return args
-    one_line_warnings(PROG)
-    try:
-        with guarded_stdout():
-            return _run(args)
-    except UserError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a path given that cannot be inspected (too long, a loop, no permission)
-        line = path_error_line(exc, arg_options(parser, args))
-        if line is None:
-            raise
-        print(f"{PROG}: error: {line}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+    return run_command(_parser(), argv, PROG)
 
 
 def _run(args) -> int:
@@ -191,7 +168,8 @@ def _run(args) -> int:
             k = int(np.argmax(res["total"][:, j]))
             print(f"{m[0]}: peak {res['total'][k, j]:.1f} dB at {descents[k]:.1f} deg descent")
     if plot is not None:
-        plot_sweep(descents, res, plot, args.airspeed_kt)
+        with plot.writing() as path:
+            plot_sweep(descents, res, path, args.airspeed_kt)
         if not args.json:
             print(f"plot: {args.plot}")
     return 0

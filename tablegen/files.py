@@ -601,10 +601,11 @@ def parse_guarded(parser, argv, prog: str):
 
 
 def run_command(parser, argv, prog: str, *, probe_stdout=lambda args: True) -> int:
-    """Both programs' ``main``: parse ``argv`` (:func:`parse_guarded`), run the chosen command under
-    :func:`guarded_stdout` (probed unless ``probe_stdout(args)`` is false) with one-line warnings, and turn
-    what a user can cause into one line on stderr: a :class:`UserError` or a path that cannot be inspected
-    (exit code 2), Ctrl-C (``PROG CMD: interrupted``, 130). Returns the exit code."""
+    """Both programs' ``main`` (and a script's, scripts/): parse ``argv`` (:func:`parse_guarded`), run the chosen
+    command's ``func`` under :func:`guarded_stdout` (probed unless ``probe_stdout(args)`` is false) with one-line
+    warnings, and turn what a user can cause into one line on stderr: a :class:`UserError` or a path that cannot
+    be inspected (exit code 2), Ctrl-C (``PROG CMD: interrupted``, 130). A parser without sub-commands sets its
+    ``func`` with ``set_defaults`` and is named ``PROG`` alone. Returns the exit code."""
     from tablegen.errors import UserError, one_line_warnings
 
     args = parse_guarded(parser, argv, prog)
@@ -613,7 +614,8 @@ def run_command(parser, argv, prog: str, *, probe_stdout=lambda args: True) -> i
     if not getattr(args, "func", None):
         parse_guarded(parser, ["--help"], prog)  # the help, into a stdout that cannot take it: one line
         return 2
-    where = f"{prog} {args.command}"
+    command = getattr(args, "command", None)
+    where = prog if command is None else f"{prog} {command}"
     one_line_warnings(where)
     try:
         with guarded_stdout(probe=probe_stdout(args)):
