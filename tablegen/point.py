@@ -168,9 +168,12 @@ class PointSettings:
         The thickness surface integral: Gauss-Legendre nodes (:func:`tablegen.acoustics.geometry.surface_quadrature`)
         or flat panels on the strips (the previous rule).
     precision : {"single", "double"}
-        Arithmetic of the harmonic kernel's samples (the sums are double precision either way): single is
-        the double-precision result to 0.003 dB in every level and 0.05 dB in every harmonic above 0 dB
-        (tests/test_point.py), at about 65 % of its cost.
+        Arithmetic of the harmonic kernel's samples (the sums are double precision either way). Single
+        against double on the 5 deg sphere at mu 0.15, 0.35 and 0.40 (bench_point's points): the total's
+        levels within 0.0001 dB, a source's levels at or above 0 dB (the reader's floor) within 0.006 dB, its
+        harmonics above 0 dB and within 30 dB of the loudest within 0.002 dB (all those above 0 dB: 0.03 dB
+        at mu 0.15, 0.12 dB at mu 0.40, the thickness source's weakest); the kernel at 68-73 % of its CPU
+        time (one numba thread). tests/test_point.py holds it to 0.02 dB at mu 0.35 on a coarse sphere.
     """
 
     n_tau_thickness: int = 192

@@ -741,7 +741,7 @@ def loading_noise(
 
 
 # 99 lines, 28 of them its docstring (each argument with its units): one pass over the sources: geometry, sampling,
-# radiation, in the order of seed §2.3.
+# radiation, in the order of seed §3.4.
 def rotor_noise(
     rotor: Rotor,
     observers: Observers,
