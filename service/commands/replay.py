@@ -15,9 +15,11 @@ import time
 from pathlib import Path
 
 from service.commands._common import check_output, default_config
+from service.state import ALIGNS, REQUIRED
 
-#: The state fields a prediction rests on, named in the replay's summary with where they came from.
-REPLAY_INPUTS = ("theta", "q", "u", "w", "fx", "fz")
+#: The state fields a prediction rests on (service.state.REQUIRED), named in the replay's summary with where they
+#: came from.
+REPLAY_INPUTS = REQUIRED
 #: The highest ``qsam replay --rate`` [Hz] (the live daemon's ``[mavlink] max_rate_hz`` limit).
 MAX_REPLAY_RATE_HZ = 1000.0
 #: The most predictions of one replay: state samples x observers (about 1.5 kB of memory each, so about 3 GB).
@@ -25,8 +27,6 @@ MAX_REPLAY_PREDICTIONS = 2_000_000
 
 
 def register(sub) -> None:
-    from service.state import ALIGNS
-
     p = sub.add_parser("replay", help="run the online pipeline over a recorded telemetry log (CSV out)",
                        description="Replay a recorded log (.tlog, ArduPilot .bin/.log, PX4 .ulg) through the "
                        "online pipeline: state -> quasi-steady rotor -> table lookup -> observers -> advisories.")
