@@ -138,7 +138,9 @@ def _check_arguments(log, rate, system_id) -> None:
 def _print_summary(log, out, tlog, state, pred, rows, wall) -> None:
     """What was read, what each prediction rests on, what was written, the advisory changes."""
     c = tlog.counters
-    n_ok = int(sum(1 for i in range(len(pred)) if math.isfinite(pred.levels["oaspl_db"][i, 0])))
+    import numpy as np
+
+    n_ok = int(np.isfinite(pred.levels["oaspl_db"][:, 0]).sum())
     print(f"{log}: {tlog.format}, {tlog.vehicle}; messages read {c.n_read}, dropped {c.n_dropped} "
           f"({', '.join(f'{k} {v}' for k, v in sorted(c.by_reason().items())) or 'none'}); "
           f"other senders {sum(c.other_senders.values())}")  # fmt: skip
