@@ -304,7 +304,7 @@ def build_state(log, *, rate_hz: float | None = None, max_rate_hz: float = MAX_R
     b.wind()
     b.air_velocity()
     b.specific_force()
-    _air_data(b.S, b.F, b.put, grid, seg, origin_altitude_m, b.n)
+    b.air_data(origin_altitude_m)
     b.rotor_speed(aircraft)
     b.positions_and_controls()
     return State(grid, seg, rate, b.F, log.path)
@@ -460,6 +460,49 @@ class _Builder:
                 put(k, self.nan, "missing", "no accelerometer, and no velocity and attitude to derive it from",
                     self.allstale)
 
+    def air_data(self, origin_altitude_m):
+        """Static pressure, temperature and density (ISA where not measured)."""
+        S, put, n, allstale = self.S, self.put, self.n, self.allstale
+        if S.has("pressure", "pressure"):
+            p, pst = S.get("pressure", "pressure")
+            put("pressure", p, "measured", f"{S.name('pressure')} static pressure", pst)
+            hp = np.clip(pressure_altitude(p), -500.0, H_MAX)
+            t_isa = np.asarray(isa(np.where(np.isfinite(hp), hp, 0.0)).temperature, float)
+            if S.has("pressure", "temperature"):
+                tm, tst = S.get("pressure", "temperature")
+                good = (tm > AIR_TEMPERATURE_RANGE[0]) & (tm < AIR_TEMPERATURE_RANGE[1])
+            else:
+                tm, tst, good = np.full(n, np.nan), allstale, np.zeros(n, bool)
+            if good.any():
+                temp = np.where(good, tm, t_isa)
+                put("temperature", temp, "measured", f"{S.name('pressure')} temperature (the sensor's; ISA at the "
+                    "pressure altitude where outside the air range)", tst | ~good)
+                put("density", p / (R_AIR * temp), "derived", "static pressure and temperature, rho = p / (R T)",
+                    pst | tst | ~good)
+            else:
+                put("temperature", t_isa, "default", "ISA temperature at the pressure altitude", pst)
+                put("density", p / (R_AIR * t_isa), "derived", "static pressure and the ISA temperature at its "
+                    "pressure altitude", pst)
+            return
+        if S.has("global_position", "alt"):
+            h, st = S.get("global_position", "alt")
+            origin = f"ISA at the {S.name('global_position')} altitude"
+            source = "derived"
+        elif S.has("position_ned", "d") and origin_altitude_m is not None:
+            d, st = S.get("position_ned", "d")
+            h = origin_altitude_m - d
+            origin = f"ISA at the local altitude above an origin at {origin_altitude_m:g} m"
+            source = "derived"
+        else:
+            h, st = np.full(n, 0.0 if origin_altitude_m is None else origin_altitude_m), np.zeros(n, bool)
+            origin = f"ISA at {0.0 if origin_altitude_m is None else origin_altitude_m:g} m (no altitude in the log)"
+            source = "default"
+        hc = np.clip(np.where(np.isfinite(h), h, 0.0), -500.0, H_MAX)
+        atm = isa(hc)
+        put("pressure", np.asarray(atm.pressure, float), "default" if source == "default" else "derived", origin, st)
+        put("temperature", np.asarray(atm.temperature, float), "default", origin, st)
+        put("density", np.asarray(atm.density, float), source, origin, st | ~np.isfinite(h))
+
     def rotor_speed(self, aircraft):
         S, put, n = self.S, self.put, self.n
         if S.has("rotor_speed"):
@@ -486,47 +529,3 @@ class _Builder:
                 put(k, v, "measured", f"{S.name('controls')} {k}", st)
             else:
                 put(k, self.nan, "missing", "the log does not record the blade controls", self.allstale)
-
-
-def _air_data(S, F, put, grid, seg, origin_altitude_m, n):
-    """Static pressure, temperature and density (ISA where not measured)."""
-    allstale = np.ones(n, bool)
-    if S.has("pressure", "pressure"):
-        p, pst = S.get("pressure", "pressure")
-        put("pressure", p, "measured", f"{S.name('pressure')} static pressure", pst)
-        hp = np.clip(pressure_altitude(p), -500.0, H_MAX)
-        t_isa = np.asarray(isa(np.where(np.isfinite(hp), hp, 0.0)).temperature, float)
-        if S.has("pressure", "temperature"):
-            tm, tst = S.get("pressure", "temperature")
-            good = (tm > AIR_TEMPERATURE_RANGE[0]) & (tm < AIR_TEMPERATURE_RANGE[1])
-        else:
-            tm, tst, good = np.full(n, np.nan), allstale, np.zeros(n, bool)
-        if good.any():
-            temp = np.where(good, tm, t_isa)
-            put("temperature", temp, "measured", f"{S.name('pressure')} temperature (the sensor's; ISA at the "
-                "pressure altitude where outside the air range)", tst | ~good)
-            put("density", p / (R_AIR * temp), "derived", "static pressure and temperature, rho = p / (R T)",
-                pst | tst | ~good)
-        else:
-            put("temperature", t_isa, "default", "ISA temperature at the pressure altitude", pst)
-            put("density", p / (R_AIR * t_isa), "derived", "static pressure and the ISA temperature at its "
-                "pressure altitude", pst)
-        return
-    if S.has("global_position", "alt"):
-        h, st = S.get("global_position", "alt")
-        origin = f"ISA at the {S.name('global_position')} altitude"
-        source = "derived"
-    elif S.has("position_ned", "d") and origin_altitude_m is not None:
-        d, st = S.get("position_ned", "d")
-        h = origin_altitude_m - d
-        origin = f"ISA at the local altitude above an origin at {origin_altitude_m:g} m"
-        source = "derived"
-    else:
-        h, st = np.full(n, 0.0 if origin_altitude_m is None else origin_altitude_m), np.zeros(n, bool)
-        origin = f"ISA at {0.0 if origin_altitude_m is None else origin_altitude_m:g} m (no altitude in the log)"
-        source = "default"
-    hc = np.clip(np.where(np.isfinite(h), h, 0.0), -500.0, H_MAX)
-    atm = isa(hc)
-    put("pressure", np.asarray(atm.pressure, float), "default" if source == "default" else "derived", origin, st)
-    put("temperature", np.asarray(atm.temperature, float), "default", origin, st)
-    put("density", np.asarray(atm.density, float), source, origin, st | ~np.isfinite(h))
