@@ -76,6 +76,18 @@ def test_the_named_values_the_service_sends_are_the_contracts():
 
     assert all(len(k) <= 10 for k in c.NAMED_VALUES)  # NAMED_VALUE_FLOAT's name field
     assert set(named_values(None, stale=True)) == {"QS_STALE"}
+    # a prediction sends every one of the contract's names, and no other
+    from service.predictions import Prediction
+
+    levels = {"a": dict(zip(c.METRICS, (90.0, 80.0, 70.0, 85.0), strict=True)),
+              "b": dict(zip(c.METRICS, (91.0, 79.0, 72.0, 84.0), strict=True))}
+    p = Prediction(t=1.0, observers=("a", "b"), mu=0.1, alpha_tpp=0.0, ct=0.006, theta0=0.1, B1=0.0, a1=0.0,
+                   outside_model=False, outside_reason=0, outside_envelope=False, stale=False, predicted=True,
+                   levels=levels, geometry={}, advisory="descend less steeply", events=())
+    sent = named_values(p, stale=False)
+    assert set(sent) == set(c.NAMED_VALUES)
+    assert (sent["QS_BVI"], sent["QS_OASPL"], sent["QS_DBA"], sent["QS_ADV"], sent["QS_STALE"]) == \
+        (72.0, 91.0, 85.0, 1.0, 0.0)
 
 
 #: IEC 61672-1:2013 table 3: A-weighting [dB] at the exact base-10 frequencies 1000 * 10^(k / 10) Hz, k = -20..13
