@@ -63,9 +63,8 @@ from types import MappingProxyType
 import numpy as np
 
 from tablegen.errors import InputRangeError, TableError  # noqa: F401 - TableError: importable from here as before
-from tablegen.table_cache import _LRU, DEFAULT_CACHE_BYTES, PointCache  # noqa: F401
+from tablegen.table_cache import DEFAULT_CACHE_BYTES, PointCache
 from tablegen.table_format import (  # noqa: F401 - the format's names, importable from here as before
-    _AXIS_UNITS,
     ALPHA_AXIS_ATTR,
     ALPHA_OFFSET,
     AXES,
@@ -100,11 +99,6 @@ from tablegen.table_format import (  # noqa: F401 - the format's names, importab
     STATUS_FAILED,
     STATUS_OK,
     TOTAL_STEP_DB,
-    _attr_bytes,
-    _dataset_bytes,
-    _decode_codes,
-    _plain,
-    _text,
     decode_sphere,
     encode_sphere,
     header_digests,
@@ -113,25 +107,16 @@ from tablegen.table_format import (  # noqa: F401 - the format's names, importab
     ridge_nodes,
 )
 from tablegen.table_interp import (  # noqa: F401 - importable from here as before
-    _SNAP_RAD,
     DIRECTIONS_NOT_FINITE,
     SMALL_DIRECTIONS,
     SphereGrid,
     SphereIndex,
     StateGrid,
-    _elevation_error,
-    _ridge_angle_1,
-    _snap_1,
     _Where,
 )
 from tablegen.table_open import (  # noqa: F401 - importable from here as before
-    _ANGLE_TOL,
-    DEFAULT_BUILD_TIME,
     SHIPPED_GRIDS,
     TableFile,
-    _item,
-    _names,
-    _rebuild_command,
 )
 
 __all__ = [
@@ -414,10 +399,6 @@ class Table(TableFile):
                 "max_error_db": {"total": None if tot is None else 0.5 * tot,
                                  "per_source": None if per is None else 0.5 * per}}  # fmt: skip
 
-    def _second(self, mu, alpha_tpp, ct) -> tuple[np.ndarray, np.ndarray | bool]:
-        """:meth:`tablegen.table_interp.StateGrid.second`: the second coordinate of states."""
-        return self._grid.second(mu, alpha_tpp, ct)
-
     def cell(self, mu, alpha_tpp, ct) -> tuple:
         """The grid cell (i_mu, i_alpha, i_ct) of a state, clamped to the grid as a look-up is: cell i of an
         axis spans nodes i and i + 1 (a state on a node belongs to the cell above it, the last node to the last
@@ -431,7 +412,7 @@ class Table(TableFile):
         to the grid as a look-up is): ``{metric: array [dB]}`` for :data:`CHECK_METRICS` (NaN where nothing
         was measured: ``Lookup.interp_error_db`` state by state, e.g. for a replay's series)."""
         x = list(np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (mu, alpha_tpp, ct))))
-        x[1] = self._second(*x)[0]
+        x[1] = self._grid.second(*x)[0]
         shape = x[0].shape
         if not self.check_cells:
             return {m: np.full(shape, np.nan) for m in CHECK_METRICS}
@@ -576,7 +557,7 @@ class Table(TableFile):
         index = directions.index.reshape(n, k, 4)
         weight = directions.weight.reshape(n, k, 4)
         finite = np.isfinite(x[0]) & np.isfinite(x[1]) & np.isfinite(x[2])
-        x[1], beyond = self._second(*x)
+        x[1], beyond = self._grid.second(*x)
         outside = np.zeros(n, dtype=bool) | beyond
         cell, frac = [], []
         for v, ax in zip(x, self._axes3, strict=True):
