@@ -60,6 +60,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -729,8 +730,6 @@ def maneuver_noise(trajectory: Trajectory, microphones, settings: ManeuverNoiseS
     -------
     ManeuverNoise
     """
-    import time
-
     s = ManeuverNoiseSettings() if settings is None else settings
     mics = list(microphones)
     if not mics:
@@ -823,16 +822,14 @@ def _radiate_blocks(ctx: _Context, tau_b, j_b, cpu_s: dict, wall_s: dict) -> lis
     """Every block of every source radiated, in ``settings.workers`` processes (tablegen.pool, which cancels
     the queued jobs when anything fails) or in this one; the bvi loads computed here meanwhile. Returns the
     blocks' ``(source, index starts, pressures)``; adds the stages' CPU and wall times to ``cpu_s``, ``wall_s``."""
-    import time
-
     tr, s = ctx.trajectory, ctx.settings
     c = float(s.speed_of_sound)
     ru0 = _children_cpu()
-    with contextlib.ExitStack() as stack:
-        pool = None
-        if s.workers > 1:  # the pool starts first: the workers radiate thickness and loading meanwhile
-            # thread_environment=False: this process compiles numba kernels (the bvi loads) while the pool runs
-            pool = stack.enter_context(process_pool(int(s.workers), _set_context, (ctx,), thread_environment=False))
+    # the pool starts first: the workers radiate thickness and loading meanwhile (thread_environment=False: this
+    # process compiles numba kernels, the bvi loads', while the pool runs)
+    pooled = process_pool(int(s.workers), _set_context, (ctx,), thread_environment=False) if s.workers > 1 else \
+        contextlib.nullcontext()  # fmt: skip
+    with pooled as pool:
         lf_jobs = [j for src in s.sources if src != "bvi" for j in _block_jobs(tr, s, src, tau_b, j_b, c)]
         futures = [pool.submit(_timed_block, j) for j in lf_jobs] if pool is not None else []
         if "bvi" in s.sources:
@@ -897,8 +894,6 @@ def _children_cpu() -> float:
 
 
 def _timed_block(job):
-    import time
-
     c0 = time.process_time()
     r = _run_block(job)
     return r, time.process_time() - c0

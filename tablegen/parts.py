@@ -42,7 +42,6 @@ TMP_TABLE = "table.h5.tmp"
 PARTS_FORMAT = "qsam-build-parts"
 
 
-
 def _fsync_dir(path: Path) -> None:
     with contextlib.suppress(OSError):
         fd = os.open(path, os.O_RDONLY)

@@ -36,7 +36,6 @@ BANDS = {
 }
 
 
-
 def _is_complete_table(path: Path) -> bool:
     if input_problem(path) is not None:  # a FIFO is never opened (h5py would wait for a writer)
         return False
@@ -56,6 +55,18 @@ def _h5py():
         raise InputRangeError("--out: h5py is not installed; expected the 'table' extra "
                               "(pip install 'qsam[table]')") from None  # fmt: skip
     return h5py
+
+
+def _fsync(path: Path) -> None:
+    """The written table's bytes on the disk (h5py's flush leaves them in the page cache)."""
+    with open(path, "rb+") as fh:
+        os.fsync(fh.fileno())
+
+
+def _harmonic_sources(grid: Grid) -> tuple:
+    """The sources whose harmonics the table stores: every one with ``[table] source_harmonics``, else the
+    total."""
+    return TABLE_SOURCES if grid.source_harmonics else ("total",)
 
 
 #: The offset of every stored level [dB]: the reader's floor (a level below it is read as it).
@@ -104,8 +115,7 @@ def _assemble(tmp: Path, grid: Grid, aircraft: Aircraft, aircraft_text: str, par
         f.attrs["complete"] = True
         _write_header_checksums(f)
         f.flush()
-    with open(tmp, "rb+") as fh:
-        os.fsync(fh.fileno())
+    _fsync(tmp)
     return {"ok": int(np.sum(status == 1)), "failed": int(np.sum(status == 2))}
 
 
@@ -151,15 +161,14 @@ def _write_header(f, grid: Grid, aircraft: Aircraft, aircraft_text: str, bpf: fl
     for name, values, unit in (("mu", grid.mu, "1"), (second, grid.alpha_tpp, "rad"), ("ct", grid.ct, "1"),
                                ("azimuth", expect.azimuth, "rad"), ("elevation", expect.elevation, "rad")):  # fmt: skip
         ax.create_dataset(name, data=np.asarray(values, dtype=np.float64)).attrs["unit"] = unit
-    harmonic_sources = TABLE_SOURCES if grid.source_harmonics else ("total",)
-    a[fmt.HARMONIC_SOURCES_ATTR] = np.array(harmonic_sources, dtype=str_dt)
+    a[fmt.HARMONIC_SOURCES_ATTR] = np.array(_harmonic_sources(grid), dtype=str_dt)
 
 
 def _point_datasets(f, grid: Grid, sph: tuple) -> tuple[dict, dict]:
     """The empty uint16 point datasets: ``({(source, metric): levels}, {source: harmonics})``."""
     n_mu, n_al, n_ct = grid.shape
     kw = {"compression": "gzip", "compression_opts": fmt.GZIP_LEVEL, "shuffle": True}
-    harmonic_sources = TABLE_SOURCES if grid.source_harmonics else ("total",)
+    harmonic_sources = _harmonic_sources(grid)
     lv = {}
     hm = {}
 
@@ -275,7 +284,6 @@ def _write_check(tmp: Path, grid: Grid, cunits: list[CheckUnit], parts: Path, ex
                                           "loud_db": fmt.CHECK_LOUD_DB, "limits_db": fmt.CHECK_LIMITS_DB})  # fmt: skip
         _write_header_checksums(f)
         f.flush()
-    with open(tmp, "rb+") as fh:
-        os.fsync(fh.fileno())
+    _fsync(tmp)
 
 
