@@ -370,8 +370,8 @@ def maneuver_wake(aircraft, sim, rho, options=None, *, interval_revs=1.0, snapsh
     n_clamped = int(np.count_nonzero(clamped))
 
     wake = _starting_wake(aircraft, sn, rho, psi0, dpsi, turns, scheme)
-    rec = _WakeRecorder(aircraft, sim, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap,
-                        steps_per_rev, x_min, min_age, chunk)  # fmt: skip
+    rec = _WakeRecorder(aircraft, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap, steps_per_rev,
+                        x_min, min_age, chunk)  # fmt: skip
     rec.record(0)
     for n in range(n_steps):
         wake.step(v_h[n], float(sh["li0"][n]), float(sh["lam"][n]), float(sh["mu"][n]),
@@ -418,9 +418,9 @@ class _WakeRecorder:
     and the quasi-steady wake per report interval (``ti_parts``, ``qs_parts``; steps evaluated ``chunk`` at a
     time) and the node snapshots (``snaps``)."""
 
-    def __init__(self, aircraft, sim, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap,
-                 steps_per_rev, x_min, min_age, chunk):  # fmt: skip
-        self.aircraft, self.sim, self.wake, self.sn, self.t_n = aircraft, sim, wake, sn, t_n
+    def __init__(self, aircraft, wake, sn, t_n, psi_n, psi_k, dpsi, n_steps, m_int, n_int, m_snap, steps_per_rev,
+                 x_min, min_age, chunk):  # fmt: skip
+        self.aircraft, self.wake, self.sn, self.t_n = aircraft, wake, sn, t_n
         self.psi_n, self.psi_k, self.n_steps, self.m_int, self.n_int = psi_n, psi_k, n_steps, m_int, n_int
         self.m_snap, self.steps_per_rev, self.chunk = m_snap, steps_per_rev, chunk
         self.x_min, self.min_age = x_min, min_age
@@ -467,9 +467,8 @@ class _WakeRecorder:
             if len(self.buf_idx) >= self.chunk:
                 self.flush()
         if n % self.m_snap == 0 or n == self.n_steps:
-            t, y = np.asarray(self.sim.t, dtype=float), self.sim.y
             th = float(sn["theta_b"][n])
-            gam_fp = th - math.atan2(float(np.interp(t_n[n], t, y[:, 1])), float(np.interp(t_n[n], t, y[:, 0])))
+            gam_fp = th - math.atan2(float(sn["w"][n]), float(sn["u"][n]))  # the step state's u, w
             self.snaps.append(WakeSnapshot(
                 t=float(t_n[n]), revolution=n / self.steps_per_rev, psi=float(self.psi_n[n]),
                 nodes=wake.nodes.copy(), nodes_qs=self.qs_nodes(np.array([n]))[0], alpha_tpp=float(sn["alpha"][n]),
