@@ -14,57 +14,42 @@ import zlib
 
 import numpy as np
 
-#: The ``format`` root attribute of a Q-SAM table.
-FORMAT = "qsam-table"
-
-#: The format version tablegen build writes and this reader opens (3: levels and harmonics quantised in dB,
-#: with checksums).
-FORMAT_VERSION = 3
+# the format's names are the contract's, re-exported here under their short names for the writer and reader
+from qsam_contract import MS_FLOOR, P_REF  # noqa: F401
+from qsam_contract import TABLE_ALPHA_AXIS_ATTR as ALPHA_AXIS_ATTR  # noqa: F401
+from qsam_contract import TABLE_ALPHA_OFFSET as ALPHA_OFFSET  # noqa: F401
+from qsam_contract import TABLE_AXES as AXES  # noqa: F401
+from qsam_contract import TABLE_CHECK_ATTR as CHECK_ATTR  # noqa: F401
+from qsam_contract import TABLE_CHECK_GROUP as CHECK_GROUP  # noqa: F401
+from qsam_contract import TABLE_CHECKSUM_ALGORITHM as CHECKSUM_ALGORITHM  # noqa: F401
+from qsam_contract import TABLE_CHECKSUM_GROUP as CHECKSUM_GROUP  # noqa: F401
+from qsam_contract import TABLE_CHECKSUMS_ATTR as CHECKSUMS_ATTR
+from qsam_contract import TABLE_CODE_MAX as CODE_MAX
+from qsam_contract import TABLE_CODE_NAN as CODE_NAN
+from qsam_contract import TABLE_ENCODING as ENCODING  # noqa: F401
+from qsam_contract import TABLE_FORMAT as FORMAT  # noqa: F401
+from qsam_contract import TABLE_FORMAT_VERSION as FORMAT_VERSION  # noqa: F401
+from qsam_contract import TABLE_HARMONIC_SOURCES_ATTR as HARMONIC_SOURCES_ATTR  # noqa: F401
+from qsam_contract import TABLE_OLD_VERSIONS as OLD_VERSIONS  # noqa: F401
+from qsam_contract import TABLE_POINT_GROUPS as POINT_GROUPS
+from qsam_contract import TABLE_REQUIRED_ATTRS as REQUIRED_ATTRS  # noqa: F401
+from qsam_contract import TABLE_RIDGE_CAP_ATTR as RIDGE_CAP_ATTR  # noqa: F401
+from qsam_contract import TABLE_STATE_NAMES as STATE_NAMES  # noqa: F401
+from qsam_contract import TABLE_STATUS_FAILED as STATUS_FAILED  # noqa: F401
+from qsam_contract import TABLE_STATUS_OK as STATUS_OK  # noqa: F401
 
 #: Format versions this reader opens. Versions 1 and 2 (float32 levels and mean squares, about 1.5 MB a
 #: point) are refused with the command that rebuilds them.
 READ_VERSIONS = (3,)
 
-OLD_VERSIONS = (1, 2)
-
-#: Root attribute: JSON ``{"algorithm": "crc32", "digests": {item: 8 hex digits}}`` over every attribute but
-#: itself and every dataset but the points' (see :func:`header_digests`).
-CHECKSUMS_ATTR = "checksums_json"
-
-#: Group of the per-point CRC-32 datasets: ``/checksums/levels/<source>/<metric>`` and
-#: ``/checksums/harmonics/<source>``, uint32 (n_mu, n_alpha, n_ct) (see :func:`point_checksum`).
-CHECKSUM_GROUP = "checksums"
-
-CHECKSUM_ALGORITHM = "crc32"
-
-#: Top-level groups whose datasets are checked point by point, not as a whole at open.
-POINT_GROUPS = ("levels", "harmonics")
-
-#: The ``encoding`` attribute of every point dataset (docs/table-format.md, "Point datasets"): uint16 codes
-#: q of the level in dB, value = offset_db + q * step_db (q = 65535: NaN, a failed point), stored along each
-#: point's azimuth axis as differences from the previous azimuth (modulo 2^16), zigzag-mapped to uint16.
-ENCODING = "qsam-db-u16-azimuth-delta-zigzag"
-
 #: gzip level of the point datasets the build writes (with the shuffle filter; one chunk per point's sphere).
 GZIP_LEVEL = 6
-
-#: The code of NaN (a failed point); valid codes are 0..CODE_MAX.
-CODE_NAN = 65535
-
-CODE_MAX = 65534
 
 #: Quantisation steps the build writes [dB]: the total at 0.08 dB (rounding error <= 0.04 dB), the per-source
 #: split at 0.5 dB (<= 0.25 dB); the offset is the reader's floor, 0 dB (docs/table-format.md).
 TOTAL_STEP_DB = 0.08
 
 SOURCE_STEP_DB = 0.5
-
-#: Root attribute (version 3): the sources whose harmonics are stored (``total``, and the per-source split
-#: when the grid asks for it, ``[table] source_harmonics = true``).
-HARMONIC_SOURCES_ATTR = "harmonic_sources"
-
-#: Rotor-state datasets under ``/state`` (besides ``status`` and ``reason``).
-STATE_NAMES = ("lambda_tpp", "lambda_i", "theta0", "A1", "B1", "a0", "airspeed", "thrust", "miss_distance")
 
 #: The build's own interpolation check (docs/table-format.md, "The table's own error"): the metrics it
 #: measures (of the total), the loud directions it counts (the direct level at r_ref at least this) and the
@@ -75,46 +60,13 @@ CHECK_LOUD_DB = {"bvispl_db": 80.0, "oaspl_db": 85.0}
 
 CHECK_LIMITS_DB = {"bvispl_db": 1.5, "oaspl_db": 1.0}
 
-#: Root attribute of a table built with check points (JSON: the [check] settings, loud levels and limits) and
-#: its group (``/check/cells/...``, ``/check/points/...``).
-CHECK_ATTR = "check_json"
-
-CHECK_GROUP = "check"
-
-#: Reference pressure of the harmonic levels [Pa].
-P_REF = 20e-6
-
-#: Floor of a harmonic mean square before its logarithm is taken [Pa^2] (-246 dB: a harmonic that is exactly 0).
-MS_FLOOR = 1e-30
-
 #: Floor of the stored levels and harmonic levels when read [dB re 20 uPa] (see tablegen.table_cache).
 LEVEL_FLOOR_DB = 0.0
 
-AXES = ("mu", "alpha_tpp", "ct", "azimuth", "elevation")
-
 _AXIS_UNITS = {"mu": "1", "alpha_tpp": "rad", "ct": "1", "azimuth": "rad", "elevation": "rad"}
-
-STATUS_OK, STATUS_FAILED = 1, 2
 
 #: What a table's error message asks for when the file is damaged or old.
 REBUILD = "rebuild it with tablegen build"
-#: Root attributes every table carries (docs/table-format.md).
-REQUIRED_ATTRS = (
-    "format", "format_version", "complete", "created_utc", "code_version", "aircraft_name", "aircraft_toml",
-    "aircraft_sha256", "grid_name", "grid_toml", "point_settings_json", "reference_radius_m", "density_kg_m3",
-    "speed_of_sound_m_s", "n_blades", "bpf_hz", "rotor_radius_m", "tip_speed_m_s", "nominal_ct", "sources",
-    "metrics", "n_harmonics", "bands_json", HARMONIC_SOURCES_ATTR, CHECKSUMS_ATTR,
-)  # fmt: skip
-
-#: Root attribute of a ridge-aligned table (docs/table-format.md, "Ridge-aligned grids"): the coordinate of its
-#: second axis, "alpha_offset" (the dataset /axes/alpha_offset [rad]: delta = alpha_TPP - s(mu, C_T)). A plain
-#: table has no such attribute: its second axis is alpha_TPP itself (/axes/alpha_tpp).
-ALPHA_AXIS_ATTR = "alpha_axis"
-
-ALPHA_OFFSET = "alpha_offset"
-
-#: Root attribute of a ridge-aligned table: the cap of its zero-inflow angle s [rad].
-RIDGE_CAP_ATTR = "ridge_cap_rad"
 
 #: The cap of the zero-inflow angle when a grid file does not give one [deg].
 DEFAULT_RIDGE_CAP_DEG = 15.0
@@ -128,7 +80,12 @@ NODE_ALPHA_LIMIT = math.radians(30.0)
 def ridge_angle(mu, ct, cap):
     """The zero-inflow TPP angle of momentum theory s(mu, C_T) = min(atan(C_T / (2 mu^2)), cap) [rad] (cap at
     mu = 0), where the wake stays in the rotor plane and the BVI is strongest: the origin of a ridge-aligned
-    table's offset axis. numpy arrays (broadcast) or floats; C_T > 0."""
+    table's offset axis. numpy arrays (broadcast) or floats; C_T > 0.
+
+    From Glauert's inflow (seed eq. D.14, as tablegen.rotor.tpp writes it: lambda_TPP = lambda_i - mu tan
+    alpha_TPP with lambda_i = C_T / (2 sqrt(mu^2 + lambda_TPP^2)), eq. D.11): lambda_TPP = 0 gives lambda_i =
+    C_T / (2 mu) and tan alpha_TPP = C_T / (2 mu^2). tests/test_ridge_grid.py checks that the model's own
+    condition there has lambda_TPP ~ 0."""
     mu, ct = np.asarray(mu, dtype=np.float64), np.asarray(ct, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.minimum(np.arctan(ct / (2.0 * mu * mu)), cap)
@@ -146,7 +103,13 @@ def ridge_nodes(mu, offset, ct, cap) -> np.ndarray:
     as any other (trilinear in the offset): its values are those of the edge, which only states within a few
     degrees of +-30 deg use (docs/table-format.md, "Ridge-aligned grids")."""
     mu, offset, ct = (np.asarray(v, dtype=np.float64).ravel() for v in (mu, offset, ct))
-    a = ridge_angle(mu[:, None, None], ct[None, None, :], float(cap)) + offset[None, :, None]
+    return ridge_alpha(mu[:, None, None], offset[None, :, None], ct[None, None, :], cap)
+
+
+def ridge_alpha(mu, offset, ct, cap):
+    """alpha_TPP [rad] of states given by their offset: clip(s(mu, C_T) + offset, +-NODE_ALPHA_LIMIT), arrays
+    broadcast (the nodes of :func:`ridge_nodes`, and the build's check states)."""
+    a = ridge_angle(mu, ct, float(cap)) + np.asarray(offset, dtype=np.float64)
     return np.clip(a, -NODE_ALPHA_LIMIT, NODE_ALPHA_LIMIT)
 
 

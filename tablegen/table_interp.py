@@ -82,12 +82,12 @@ class StateGrid:
         """Trilinear weights of the 8 grid points around a state ``req`` = (mu, alpha_TPP [rad], C_T) of
         Python floats, the state clamped to the grid (in a ridge-aligned table the offset from s(mu, C_T) at the
         clamped mu and C_T), the failed corners with weight > 0 and the grid cell (module docstring)."""
+        for name, x in zip(AXES[:3], req, strict=True):
+            if not math.isfinite(x):
+                raise InputRangeError(f"{name}: {x!r}; expected a finite number")
         vals = req
         cap = self.ridge_cap
         if cap is not None:  # ridge-aligned: the second coordinate is the offset from s at the clamped mu, C_T
-            for name, x in zip(AXES[:3], req, strict=True):
-                if not math.isfinite(x):
-                    raise InputRangeError(f"{name}: {x!r}; expected a finite number")
             amu, act = self._axes3[0], self._axes3[2]
             s_ridge = _ridge_angle_1(min(max(req[0], amu[0]), amu[-1]), min(max(req[2], act[0]), act[-1]), cap)
             a = req[1]
@@ -95,9 +95,7 @@ class StateGrid:
             a = min(max(a, -NODE_ALPHA_LIMIT), NODE_ALPHA_LIMIT)  # beyond the model's range: read at its edge
             vals = (req[0], _snap_1(a - s_ridge, self._axes3[1]), req[2])
         idx, ts, clamped, side = [], [], [], []
-        for name, x, ax in zip(AXES[:3], vals, self._axes3, strict=True):
-            if not math.isfinite(x):
-                raise InputRangeError(f"{name}: {x!r}; expected a finite number")
+        for x, ax in zip(vals, self._axes3, strict=True):
             s = 0
             if x < ax[0]:
                 x, s = ax[0], -1

@@ -24,8 +24,8 @@ from tablegen.errors import UserError
 from tablegen.grid import Grid
 from tablegen.point import METRICS, N_HARMONICS, SOURCES, Directions, PointSettings, table_point, thickness_field
 from tablegen.pool import limit_threads
-from tablegen.rotor.tpp import ALPHA_MAX, tpp_condition
-from tablegen.table_format import ridge_angle
+from tablegen.rotor.tpp import tpp_condition
+from tablegen.table_format import ridge_alpha
 
 __all__ = ["STATE_NAMES", "TABLE_SOURCES", "CheckUnit", "Unit", "check_units", "compute_check_unit", "compute_unit",
            "compute_work"]  # fmt: skip
@@ -182,7 +182,7 @@ def check_units(grid: Grid, aircraft: Aircraft) -> list[CheckUnit]:
         states += [(float(x), float(y), float(z)) for x, y, z in zip(*draws, strict=True)]
     if grid.ridge and states:
         m, d, c = (np.array(v, dtype=np.float64) for v in zip(*states, strict=True))
-        a = np.clip(ridge_angle(m, c, grid.ridge_cap) + d, -ALPHA_MAX, ALPHA_MAX)  # as the nodes are
+        a = ridge_alpha(m, d, c, grid.ridge_cap)  # clipped as the nodes are
         states = [(float(x), float(y), float(z)) for x, y, z in zip(m, a, c, strict=True)]
     out = []
     for c, (mu, al, ct) in enumerate(states):
