@@ -266,39 +266,6 @@ SHEAR_VARIANTS = {
                          *np.round(np.arange(-12.0, 1.51, 0.5), 2).tolist(), 2.25, 3.0, 4.0, 5.5, 7.5, 10.0, 12.5,
                          14.6)),
 }  # fmt: skip
-#: Nodes of the sheared grid are computed within the model's alpha_TPP range (+-30 deg): beyond it, at its edge.
-SHEAR_NODE_LIMIT_DEG = 30.0
-
-
-#: --shear-coordinate: "offset" (alpha_TPP - s) or "tan" (tan alpha_TPP - tan s = lambda_TPP/mu + ..., the wake's
-#: descent per distance flown; the offsets are then read as tan(offset))
-SHEAR_COORDINATE = "offset"
-
-
-def _offset_of(alpha_deg: float, s_deg: float) -> float:
-    if SHEAR_COORDINATE == "tan":
-        u = math.tan(math.radians(alpha_deg)) - math.tan(math.radians(s_deg))
-        return math.degrees(math.atan(u))
-    return alpha_deg - s_deg
-
-
-def _alpha_of(s_deg: float, d_deg: float) -> float:
-    if SHEAR_COORDINATE == "tan":
-        return math.degrees(math.atan(math.tan(math.radians(s_deg)) + math.tan(math.radians(d_deg))))
-    return s_deg + d_deg
-
-
-def _node_deg(a: float) -> float:
-    return min(max(a, -SHEAR_NODE_LIMIT_DEG), SHEAR_NODE_LIMIT_DEG)
-
-
-def shear_deg(mu: float, ct_over_nominal: float, ct0: float) -> float:
-    """s(mu, C_T) [deg]: the zero-inflow TPP angle atan(C_T / (2 mu^2)), capped at SHEAR_CAP_DEG."""
-    if mu <= 0.0:
-        return SHEAR_CAP_DEG
-    return min(math.degrees(math.atan(ct_over_nominal * ct0 / (2.0 * mu * mu))), SHEAR_CAP_DEG)
-
-
 _RCTX: dict = {}
 
 
@@ -368,32 +335,81 @@ def _random_direct(task):
     return key, [lv], time.process_time() - c0
 
 
+@dataclass(frozen=True)
+class Shear:
+    """A ridge-aligned grid for the check: its mu, offset [deg] and C_T / nominal axes, the cap of s [deg] and the
+    second coordinate ("offset": alpha_TPP - s, the reader's; "tan": tan alpha_TPP - tan s, a prototype whose
+    offsets are read as tan(offset)). The nodes and s are tablegen's own (:func:`tablegen.table.ridge_alpha`,
+    clipped to the model's +-30 deg; :func:`tablegen.table.ridge_angle`)."""
+
+    label: str
+    mu: tuple
+    offset_deg: tuple
+    ct_over_nominal: tuple = SHEAR_CT_OVER_NOMINAL
+    cap_deg: float = SHEAR_CAP_DEG
+    coordinate: str = "offset"
+
+    @classmethod
+    def of_grid(cls, grid) -> Shear:
+        """The spec of a ridge-aligned grid file (its own axes and cap)."""
+        return cls(f"grid:{grid.name}", tuple(float(m) for m in grid.mu),
+                   tuple(math.degrees(float(d)) for d in grid.alpha_tpp),
+                   tuple(float(c) / grid.nominal_ct for c in grid.ct), math.degrees(grid.ridge_cap))  # fmt: skip
+
+    def s_deg(self, mu: float, ct: float) -> float:
+        """s(mu, C_T) [deg]."""
+        from tablegen.table_format import ridge_angle
+
+        return math.degrees(float(ridge_angle(mu, ct, math.radians(self.cap_deg))))
+
+    def offset_of(self, mu: float, alpha: float, ct: float) -> float:
+        """A state's second coordinate [deg] (alpha_TPP [rad])."""
+        s = self.s_deg(mu, ct)
+        if self.coordinate == "tan":
+            return math.degrees(math.atan(math.tan(alpha) - math.tan(math.radians(s))))
+        return math.degrees(alpha) - s
+
+    def node_alpha(self, mu: float, d_deg: float, ct: float) -> float:
+        """alpha_TPP [rad] of the node (mu, offset d, C_T)."""
+        from tablegen.table_format import NODE_ALPHA_LIMIT, ridge_alpha
+
+        if self.coordinate == "tan":
+            a = math.atan(math.tan(math.radians(self.s_deg(mu, ct))) + math.tan(math.radians(d_deg)))
+            return min(max(a, -NODE_ALPHA_LIMIT), NODE_ALPHA_LIMIT)
+        return float(ridge_alpha(mu, math.radians(d_deg), ct, math.radians(self.cap_deg)))
+
+    def describe(self) -> dict:
+        return {"variant": self.label, "mu": list(self.mu), "alpha_offset_deg": list(self.offset_deg),
+                "ct_over_nominal": list(self.ct_over_nominal), "shear_cap_deg": self.cap_deg,
+                "coordinate": self.coordinate,
+                "points": len(self.mu) * len(self.offset_deg) * len(self.ct_over_nominal)}  # fmt: skip
+
+
 def _random_ridge(grid, n, seed, n_dirs, workers, step_deg, mu_range) -> dict:
     """:func:`random_check` of a ridge-aligned grid file: its axes, cap and node clipping (the reader's and the
-    build's :func:`tablegen.table.ridge_nodes`) stand in for the prototype's; the result's top-level figures
-    are the reader's (the same computation as ``--prototype shear``, checked equal on the prototype's grid)."""
-    global SHEAR_CAP_DEG, SHEAR_CT_OVER_NOMINAL, SHEAR_NODE_LIMIT_DEG
-    from tablegen.table import NODE_ALPHA_LIMIT
+    build's) stand in for the prototype's; the result's top-level figures are the reader's."""
+    from tablegen.table_format import NODE_ALPHA_LIMIT
 
-    SHEAR_CAP_DEG = math.degrees(grid.ridge_cap)
-    SHEAR_CT_OVER_NOMINAL = tuple(float(c) / grid.nominal_ct for c in grid.ct)
-    SHEAR_NODE_LIMIT_DEG = math.degrees(NODE_ALPHA_LIMIT)
-    name = f"grid:{grid.name}"
-    SHEAR_VARIANTS[name] = (tuple(float(m) for m in grid.mu), tuple(math.degrees(float(d)) for d in grid.alpha_tpp))
-    res = random_check(grid, n, seed, n_dirs, workers, ("shear",), step_deg, mu_range, name, ridge_file=True)
+    shear = Shear.of_grid(grid)
+    res = random_check(grid, n, seed, n_dirs, workers, ("shear",), step_deg, mu_range, shear, ridge_file=True)
     proto = res.pop("prototypes")["shear"]
-    for k in [k for k in res if k.startswith(("bvispl_", "oaspl_", "n_loud_"))]:
-        del res[k]
     proto.pop("grid", None)
     res.update(proto)
-    res["ridge"] = {"cap_deg": SHEAR_CAP_DEG, "node_limit_deg": SHEAR_NODE_LIMIT_DEG}
-    lim = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
-    res["within_limits"] = all(res[k] is None or res[k] <= v for k, v in lim.items()) if res["n_loud"] else None
+    res["ridge"] = {"cap_deg": shear.cap_deg, "node_limit_deg": math.degrees(NODE_ALPHA_LIMIT)}
+    res["within_limits"] = _within(res)
     return res
 
 
+LIMITS_DB = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
+
+
+def _within(res) -> bool | None:
+    """The issue's limits held (None where no direction was loud: nothing to judge, e.g. hover)."""
+    return all(res.get(k) is None or res[k] <= v for k, v in LIMITS_DB.items()) if res["n_loud"] else None
+
+
 def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes: tuple, step_deg: float,
-                 mu_range: tuple = RANDOM_MU, shear_variant: str = "base", ridge_file: bool = False) -> dict:
+                 mu_range: tuple = RANDOM_MU, shear: Shear | None = None, ridge_file: bool = False) -> dict:
     """The issue's check at random states and directions (module docstring); returns the JSON summary."""
     from dataclasses import replace
 
@@ -405,8 +421,8 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
     mu_ax, al_ax, ct_ax = (np.asarray(a, float) for a in (grid.mu, grid.alpha_tpp, grid.ct))
     ct_mid = float(ct_ax[(ct_ax.size - 1) // 2])
     kinds = prototypes if ridge_file else ("linear", *prototypes)
-    shear_mu, shear_offset = SHEAR_VARIANTS[shear_variant]
-    sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (shear_mu, shear_offset, SHEAR_CT_OVER_NOMINAL))
+    shear = Shear("base", *SHEAR_VARIANTS["base"]) if shear is None else shear
+    sh_mu, sh_d, sh_ct = (np.asarray(a, float) for a in (shear.mu, shear.offset_deg, shear.ct_over_nominal))
     sh_ct_mid = float(sh_ct[(sh_ct.size - 1) // 2])
     states, tasks, plans = [], [], []
     for s in range(n):
@@ -424,14 +440,13 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
         sh = None
         if "shear" in kinds:
             ctr = ct / ct0
-            delta = _offset_of(math.degrees(al), shear_deg(mu, ctr, ct0))
+            delta = shear.offset_of(mu, al, ct)
             sh = (_axis_weights(sh_mu, mu), _axis_weights(sh_d, delta), _axis_weights(sh_ct, ctr))
             for i, _ in sh[0]:
                 for j, _ in sh[1]:
                     m_i = float(sh_mu[i])
-                    alphas = [math.radians(_node_deg(_alpha_of(shear_deg(m_i, float(sh_ct[k]), ct0), sh_d[j])))
-                              for k, _ in sh[2]]
-                    a_mid = math.radians(_node_deg(_alpha_of(shear_deg(m_i, sh_ct_mid, ct0), sh_d[j])))
+                    alphas = [shear.node_alpha(m_i, sh_d[j], float(sh_ct[k]) * ct0) for k, _ in sh[2]]
+                    a_mid = shear.node_alpha(m_i, sh_d[j], sh_ct_mid * ct0)
                     tasks.append(("scol", (("sh", s, i, j), m_i, alphas, [float(sh_ct[k]) * ct0 for k, _ in sh[2]],
                                            a_mid, sh_ct_mid * ct0, naz, nel, settings, grid.density,
                                            grid.speed_of_sound)))  # fmt: skip
@@ -524,14 +539,9 @@ def random_check(grid, n: int, seed: int, n_dirs: int, workers: int, prototypes:
         else:
             res.setdefault("prototypes", {})[k] = r
     if "shear" in kinds:
-        res["prototypes"]["shear"]["grid"] = {
-            "variant": shear_variant, "mu": list(shear_mu), "alpha_offset_deg": list(shear_offset),
-            "ct_over_nominal": list(SHEAR_CT_OVER_NOMINAL), "shear_cap_deg": SHEAR_CAP_DEG,
-            "points": len(shear_mu) * len(shear_offset) * len(SHEAR_CT_OVER_NOMINAL)}  # fmt: skip
+        res["prototypes"]["shear"]["grid"] = shear.describe()
     res["n_loud"] = loud_any
-    lim = {"bvispl_p99_db": 1.5, "bvispl_max_db": 3.0, "oaspl_p99_db": 1.0, "oaspl_max_db": 2.0}
-    # None where no direction was loud (nothing to judge: hover and low speed, where the rotor alone is quieter)
-    res["within_limits"] = all(res.get(k) is None or res[k] <= v for k, v in lim.items()) if loud_any else None
+    res["within_limits"] = _within(res)
     return res
 
 
@@ -539,7 +549,6 @@ LEVEL_FLOOR = 0.0  # tablegen.table.LEVEL_FLOOR_DB (checked at start)
 
 
 def main() -> None:
-    global SHEAR_CAP_DEG, SHEAR_CT_OVER_NOMINAL, SHEAR_COORDINATE
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default="default", help="grid file or shipped grid name (default: default)")
     ap.add_argument(
@@ -567,11 +576,6 @@ def main() -> None:
     ap.add_argument("--shear-coordinate", default="offset", choices=("offset", "tan"),
                     help="second coordinate of the ridge-aligned prototype (default offset)")
     args = ap.parse_args()
-    SHEAR_COORDINATE = args.shear_coordinate
-    if args.shear_cap is not None:
-        SHEAR_CAP_DEG = float(args.shear_cap)
-    if args.shear_ct is not None:
-        SHEAR_CT_OVER_NOMINAL = tuple(float(x) for x in args.shear_ct.split(","))
     if args.random is not None:
         _random_main(args)
         return
@@ -770,8 +774,15 @@ def _random_main(args) -> None:
     grid = tb.load_grid(args.grid, load_aircraft())
     step = args.sphere_step if args.sphere_step is not None else grid.settings.sphere_step_deg
     load0 = os.getloadavg()[0]
+    sh_mu, sh_off = SHEAR_VARIANTS[args.shear_variant]
+    try:
+        sh_ct = SHEAR_CT_OVER_NOMINAL if args.shear_ct is None else tuple(float(x) for x in args.shear_ct.split(","))
+    except ValueError:
+        raise SystemExit(f"--shear-ct: {args.shear_ct!r}; expected a comma-separated list of numbers") from None
+    cap = SHEAR_CAP_DEG if args.shear_cap is None else float(args.shear_cap)
+    shear = Shear(args.shear_variant, sh_mu, sh_off, sh_ct, cap, args.shear_coordinate)
     res = random_check(grid, args.random, args.seed, args.directions, args.workers, protos, float(step), mu_range,
-                       args.shear_variant)  # fmt: skip
+                       shear)  # fmt: skip
     res["load_average_before_after"] = [round(load0, 2), round(os.getloadavg()[0], 2)]
     res["workers"] = args.workers
     rows = [("linear (reader)", res)] + [(f"{k} (prototype)", v) for k, v in res.get("prototypes", {}).items()]
