@@ -289,30 +289,42 @@ def group_alive(pgid: int) -> list[int]:
     return alive
 
 
-def test_sigkill_then_the_same_command_resumes_and_recomputes_only_what_was_missing(tmp_path):
-    g = grid_file(tmp_path, RESUME)
-    out = tmp_path / "resume.h5"
-    parts = tmp_path / "resume.h5.parts"
-    cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--json", "--grid", str(g), "--out", str(out),
-           "--workers", "2"]  # fmt: skip
+def kill_build_when(grid, out, n_files: int, *, pattern: str = "u*.npz", workers: int = 2, timeout: float = 90.0,
+                    poll: float = 0.01, grace: float = 10.0) -> tuple[int | None, list]:
+    """Run the real ``tablegen build --grid grid --out out`` in its own process group and SIGKILL it once its
+    work folder holds ``n_files`` files matching ``pattern``; wait up to ``grace`` s for the group (the pool's
+    workers see their parent gone and exit: 1 s watchdog), then kill what is left. Returns the build's return
+    code and the processes that outlived it (killed since)."""
+    out = Path(out)
+    parts = out.with_name(out.name + ".parts")
+    cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--json", "--grid", str(grid), "--out", str(out),
+           "--workers", str(workers)]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)  # fmt: skip
     try:
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + timeout
         while proc.poll() is None and time.monotonic() < deadline:
-            if parts.is_dir() and len(list(parts.glob("u*.npz"))) >= 2:
+            if parts.is_dir() and len(list(parts.glob(pattern))) >= n_files:
                 proc.send_signal(signal.SIGKILL)
                 break
-            time.sleep(0.01)
+            time.sleep(poll)
         proc.wait(timeout=30)
     finally:
-        deadline = time.monotonic() + 10  # the pool's workers see their parent gone and exit (1 s watchdog)
+        deadline = time.monotonic() + grace
         while group_alive(proc.pid) and time.monotonic() < deadline:
             time.sleep(0.1)
         leftover = group_alive(proc.pid)
         if leftover:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == -signal.SIGKILL, "the build finished before it could be killed"
+    return proc.returncode, leftover
+
+
+def test_sigkill_then_the_same_command_resumes_and_recomputes_only_what_was_missing(tmp_path):
+    g = grid_file(tmp_path, RESUME)
+    out = tmp_path / "resume.h5"
+    parts = tmp_path / "resume.h5.parts"
+    returncode, leftover = kill_build_when(g, out, 2)
+    assert returncode == -signal.SIGKILL, "the build finished before it could be killed"
     assert not leftover, "worker processes outlived the killed build"
     done = len(list(parts.glob("u*.npz")))
     assert 2 <= done < 12 and not out.exists()

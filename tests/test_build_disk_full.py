@@ -13,31 +13,11 @@ import sys
 import pytest
 
 from tests.conftest import REPO
+from tests.test_build import TINY
 
 pytest.importorskip("h5py")
 
-GRID = """
-name = "tiny"
-[axes]
-mu = [0.1, 0.25]
-alpha_tpp_deg = [-3.0, 4.5]
-ct_over_nominal = [0.8, 1.3]
-[point]
-sphere_step_deg = 30
-n_tau_thickness = 64
-n_t_thickness = 256
-n_tau_loading = 64
-n_t_loading = 256
-n_tau_bvi = 64
-n_t_bvi = 256
-n_span_thickness = 4
-n_span_loads = 6
-n_chord = 2
-[point.wake]
-turns = 1
-dpsi_deg = 10
-wake_dpsi_deg = 10
-"""
+GRID = TINY  # the 8-point tiny grid of tests/test_build.py
 
 
 def _build(grid, out, limit=None):

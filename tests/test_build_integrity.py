@@ -18,7 +18,6 @@ import signal
 import struct
 import subprocess
 import sys
-import time
 import warnings
 import zipfile
 from pathlib import Path
@@ -28,7 +27,7 @@ import pytest
 
 from tablegen.cli import main
 
-from .test_build import TINY_POINT, assert_same_tables, group_alive
+from .test_build import TINY_POINT, assert_same_tables, kill_build_when
 
 h5py = pytest.importorskip("h5py", reason="h5py (extra 'table') is needed for the tables")
 
@@ -91,22 +90,8 @@ def killed_parts(grid, tmp_path_factory) -> Path:
     """The work folder of a real ``tablegen build`` killed with SIGKILL once 5 of its 8 units were written."""
     d = tmp_path_factory.mktemp("killed")
     out, parts = d / "killed.h5", d / "killed.h5.parts"
-    cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--grid", str(grid), "--out", str(out),
-           "--workers", "1"]  # fmt: skip
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline:
-            if parts.is_dir() and len(list(parts.glob("u*.npz"))) >= 5:
-                proc.send_signal(signal.SIGKILL)
-                break
-            time.sleep(0.002)
-        proc.wait(timeout=30)
-    finally:
-        if group_alive(proc.pid):
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == -signal.SIGKILL, "the build finished before it could be killed"
+    returncode, _ = kill_build_when(grid, out, 5, workers=1, timeout=120, poll=0.002)
+    assert returncode == -signal.SIGKILL, "the build finished before it could be killed"
     assert 5 <= len(list(parts.glob("u*.npz"))) < N_UNITS and not out.exists()
     return parts
 

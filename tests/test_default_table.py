@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import REPO
-from tests.test_replay import CONFIG, MANEUVERS, read_csv
+from tests.test_replay import read_csv, simulate_flights
 
 pytestmark = pytest.mark.slow
 
@@ -43,7 +43,7 @@ def default_table():
     return path
 
 
-def test_the_default_table_is_whole_and_verifies(default_table):
+def test_the_default_table_is_whole_and_verifies(default_table, bell):
     """`tablegen info --verify` reads every point of every dataset against its checksum; the grid is the
     shipped file's, ridge-aligned, every point ok, and the build's own check is stored."""
     from tablegen.build import load_grid
@@ -57,19 +57,13 @@ def test_the_default_table_is_whole_and_verifies(default_table):
     assert info["status"]["failed"] == 0 and info["status"]["ok"] == info["status"]["points"]
     assert info["check"] is not None and info["file_size_bytes"] <= 1e9  # the issue's storage budget
     with open_table(default_table) as t:
-        g = load_grid("default", _bell())
+        g = load_grid("default", bell)
         np.testing.assert_array_equal(t.mu, g.mu)
         np.testing.assert_array_equal(t.alpha_offset, g.alpha_tpp)
         np.testing.assert_array_equal(t.node_alpha_tpp, g.node_alpha_tpp())
 
 
-def _bell():
-    from tablegen.aircraft import load_aircraft
-
-    return load_aircraft()
-
-
-def test_between_the_nodes_above_40_kt_the_table_is_within_the_limits(default_table):
+def test_between_the_nodes_above_40_kt_the_table_is_within_the_limits(default_table, bell):
     """The issue's check on the built file itself, where the grid meets it (mu 0.10-0.40): random states
     (alpha_TPP -15..+15 deg, C_T 0.6-1.6 x nominal) at random directions, each computed directly with the
     table's point settings and its own thickness noise, against the reader's value; the largest error on the
@@ -78,7 +72,6 @@ def test_between_the_nodes_above_40_kt_the_table_is_within_the_limits(default_ta
     from tablegen.point import Directions, PointSettings, table_point
     from tablegen.table import open_table
 
-    bell = _bell()
     rng = np.random.default_rng(1616)
     worst = {m: 0.0 for m in LIMITS}
     n_loud = {m: 0 for m in LIMITS}
@@ -108,14 +101,8 @@ def test_between_the_nodes_above_40_kt_the_table_is_within_the_limits(default_ta
 
 @pytest.fixture(scope="module")
 def manoeuvres(tmp_path_factory):
-    out = tmp_path_factory.mktemp("default-flights")
-    for name in ("cyclic-climb-4425", "collective-climb-4425"):
-        p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
-                            str(MANEUVERS / f"{name}.toml"), "--out", str(out / f"{name}.tlog")],
-                           capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
-        assert p.returncode == 0, p.stderr
-    (out / "service.toml").write_text(CONFIG)
-    return out
+    return simulate_flights(tmp_path_factory.mktemp("default-flights"), ("cyclic-climb-4425", "collective-climb-4425"),
+                            ("tlog",))  # fmt: skip
 
 
 @pytest.mark.parametrize("name", ["cyclic-climb-4425", "collective-climb-4425"])

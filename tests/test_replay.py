@@ -63,19 +63,24 @@ def read_csv(path):
             and not k.endswith("reason") else [r[k] for r in rows] for k in rows[0]}  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def flights(tmp_path_factory):
-    """The seed's §5.3 manoeuvres (4425 N m) simulated as tlogs and CSVs."""
-    out = tmp_path_factory.mktemp("flights")
-    names = ("cyclic-climb-4425", "collective-descent-4425", "collective-climb-4425", "cyclic-descent-4425")
+def simulate_flights(out, names, exts=("tlog", "csv")):
+    """``tablegen simulate`` of the shipped manoeuvres ``names`` into ``out/<name>.<ext>``, and the direction
+    observers' service configuration as ``out/service.toml``; returns ``out``."""
     for name in names:
-        for ext in ("tlog", "csv"):
+        for ext in exts:
             p = subprocess.run([sys.executable, "-m", "tablegen.cli", "simulate", "--maneuver",
                                 str(MANEUVERS / f"{name}.toml"), "--out", str(out / f"{name}.{ext}")],
                                capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
             assert p.returncode == 0, p.stderr
     (out / "service.toml").write_text(CONFIG)
     return out
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    """The seed's §5.3 manoeuvres (4425 N m) simulated as tlogs and CSVs."""
+    names = ("cyclic-climb-4425", "collective-descent-4425", "collective-climb-4425", "cyclic-descent-4425")
+    return simulate_flights(tmp_path_factory.mktemp("flights"), names)
 
 
 @pytest.fixture(scope="module")

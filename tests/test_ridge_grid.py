@@ -9,22 +9,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 
 from tests.test_build import (
-    REPO,
     TINY,
     TINY_POINT,
     assert_same_tables,
     grid_file,
-    group_alive,
+    kill_build_when,
     one_line_error,
     run_build,
 )
@@ -176,14 +171,35 @@ def test_each_ridge_point_is_stored_with_the_columns_reused_thickness_at_its_own
                         assert np.abs(t.point(i, j, k, m) - direct).max() <= 0.041, (i, j, k, m)
 
 
+@pytest.mark.parametrize("mu", [0.08, 0.15, 0.3])
+@pytest.mark.parametrize("ct_over_nominal", [0.6, 1.6])
+def test_the_ridge_is_the_models_own_zero_inflow_angle(bell, mu, ct_over_nominal):
+    """s(mu, C_T) = atan(C_T / (2 mu^2)) (seed eqs. D.11, D.14 with lambda_TPP = 0) against the model's own
+    condition there (tablegen.rotor.tpp): lambda_TPP within 1 % of the induced inflow, and of opposite signs
+    1 deg either side (the net inflow changes sign across the ridge)."""
+    from tablegen.build import nominal_ct
+    from tablegen.rotor.tpp import tpp_condition
+    from tablegen.table import ridge_angle
+
+    ct = ct_over_nominal * nominal_ct(bell, 1.225)
+    s = float(ridge_angle(mu, ct, math.radians(30.0)))
+    assert s == pytest.approx(s_ridge(mu, ct, 30.0), abs=1e-15)
+    lam = [float(tpp_condition(bell, mu, s + d, ct, 1.225).lambda_tpp) for d in (-math.radians(1), 0.0,
+                                                                                 math.radians(1))]  # fmt: skip
+    li = float(tpp_condition(bell, mu, s, ct, 1.225).lambda_i)
+    assert abs(lam[1]) <= 0.01 * abs(li), (lam, li)
+    assert lam[0] * lam[2] < 0
+
+
 @pytest.mark.parametrize("mu", [0.1, 0.3, 0.4])
 def test_the_reused_thickness_along_a_ridge_column_stays_small(mu, bell):
     """At the table's point resolution (on a 30 deg sphere, for speed: the error is per direction), the
     thickness of the column's middle C_T reused at the column's ends (C_T 0.6 and 1.6 x nominal, alpha_TPP
     moved by up to 5.4 deg at mu 0.1) against each end computed with its own: at most 0.35 dB on the loud
-    directions (BVISPL >= 80 dB, OASPL >= 85 dB at r_ref; measured on the 5 deg sphere at mu 0.05-0.40:
-    <= 0.17 dB up to mu 0.3, 0.32 dB at mu 0.4, where the coning's change with C_T, not alpha_TPP, is most of
-    it, the same as in a plain grid's columns)."""
+    directions (BVISPL >= 80 dB, OASPL >= 85 dB at r_ref; measured on the 5 deg sphere at mu 0.05-0.40, delta
+    -3 and 0 deg: <= 0.17 dB at mu 0.1, 0.07 at 0.2, 0.18 at 0.3, 0.32 at 0.4, where alpha_TPP moves by only
+    0.2-0.4 deg: there the rest of the rotor state's change with C_T, which a plain grid's columns share too,
+    is presumably most of it)."""
     from dataclasses import replace
 
     from tablegen.build import nominal_ct
@@ -319,25 +335,8 @@ def test_a_killed_ridge_build_resumes_to_the_same_table(tmp_path):
     g = grid_file(tmp_path, RESUME)
     out = tmp_path / "resume.h5"
     parts = tmp_path / "resume.h5.parts"
-    cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--json", "--grid", str(g), "--out", str(out),
-           "--workers", "2"]  # fmt: skip
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 90
-        while proc.poll() is None and time.monotonic() < deadline:
-            if parts.is_dir() and len(list(parts.glob("u*.npz"))) >= 2:
-                proc.send_signal(signal.SIGKILL)
-                break
-            time.sleep(0.01)
-        proc.wait(timeout=30)
-    finally:
-        deadline = time.monotonic() + 10
-        while group_alive(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        if group_alive(proc.pid):
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == -signal.SIGKILL, "the build finished before it could be killed"
+    returncode, _ = kill_build_when(g, out, 2)
+    assert returncode == -signal.SIGKILL, "the build finished before it could be killed"
     done = len(list(parts.glob("u*.npz")))
     assert 2 <= done < 12 and not out.exists()
     cp, s = run_build("--grid", g, "--out", out, "--workers", "2")

@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 
-from .test_build import BELL, REPO, TINY_POINT, datasets, grid_file, group_alive, run_build
+from .test_build import BELL, TINY_POINT, datasets, grid_file, kill_build_when, run_build
 
 h5py = pytest.importorskip("h5py", reason="h5py (extra 'table') is needed for the tables")
 
@@ -141,22 +137,8 @@ def test_check_points_are_units_a_killed_build_resumes(tmp_path):
 
     g = grid_file(tmp_path, CHECKED.replace("points = 3", "points = 4").replace("directions = 40", "directions = 10"))
     out, parts = tmp_path / "resume.h5", tmp_path / "resume.h5.parts"
-    cmd = [sys.executable, "-m", "tablegen.cli", "build", "--quiet", "--grid", str(g), "--out", str(out),
-           "--workers", "1"]  # fmt: skip
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline:
-            if parts.is_dir() and len(list(parts.glob("c*.npz"))) >= 2:
-                proc.send_signal(signal.SIGKILL)
-                break
-            time.sleep(0.002)
-        proc.wait(timeout=30)
-    finally:
-        if group_alive(proc.pid):
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == -signal.SIGKILL, "the build finished before it could be killed"
+    returncode, _ = kill_build_when(g, out, 2, pattern="c*.npz", workers=1, timeout=120, poll=0.002)
+    assert returncode == -signal.SIGKILL, "the build finished before it could be killed"
     done = sorted(parts.glob("c*.npz"))
     assert 2 <= len(done) < 5 and len(list(parts.glob("u*.npz"))) == 4 and not out.exists()
     victim = done[0]
