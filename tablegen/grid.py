@@ -116,7 +116,7 @@ _CHECK_KEYS = {"points", "seed", "cell_centres", "directions"}
 #: Largest number of check points and of directions per check point.
 MAX_CHECK_POINTS = 100_000
 MAX_CHECK_DIRECTIONS = 10_000
-#: Largest number of check points x directions (10 MB of float64 per array of the check; a default-grid build's
+#: Largest number of check points x directions (8 MB of float64 per array of the check; a default-grid build's
 #: check is 400 x 100).
 MAX_CHECK_DIRECTION_STATES = 1_000_000
 _AXES_KEYS = {"mu", "alpha_tpp_deg", "alpha_offset_deg", "ridge_cap_deg", "ct", "ct_over_nominal"}
